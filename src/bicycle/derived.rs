@@ -1,0 +1,80 @@
+//! Quantities derived from the 25 parameters that several models share: total mass, mass
+//! centre and the inertia of the whole bicycle about the rear contact point, all in the
+//! benchmark's axes (x forward, y right, z down, origin at the rear contact point), upright
+//! with the steer straight.
+
+use super::Bicycle;
+
+/// Mass properties of the whole upright bicycle (rider rigid with the rear frame).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MassProperties {
+    /// Total mass m_T = m_R + m_B + m_H + m_F, kg.
+    pub total_mass: f64,
+    /// Mass centre forward of the rear contact point, x_T, m.
+    pub x: f64,
+    /// Mass centre z (benchmark axes, negative above the ground), z_T, m.
+    pub z: f64,
+    /// Roll inertia about the ground line through the rear contact (x axis), T_xx, kg m^2
+    /// (Meijaard 2007 eq. A4).
+    pub txx: f64,
+    /// Product of inertia about the rear contact, T_xz, kg m^2 (eq. A4; benchmark sign, so a
+    /// point mass ahead of and above the contact gives T_xz = m x |z| > 0).
+    pub txz: f64,
+    /// Yaw inertia about the vertical through the rear contact, T_zz, kg m^2 (eq. A4).
+    pub tzz: f64,
+    /// Pitch inertia about the lateral axis through the mass centre, kg m^2 (sum of the
+    /// bodies' I_yy and parallel-axis terms; wheels' spin inertias included).
+    pub iyy_mass_centre: f64,
+}
+
+impl MassProperties {
+    /// Compute the mass properties of `b` (Meijaard et al. 2007, Appendix A, eqs A1-A4).
+    pub fn of(b: &Bicycle) -> Self {
+        let (rw, rb, fh, fw) = (&b.rear_wheel, &b.rear_body, &b.front_assembly, &b.front_wheel);
+        let w = b.wheelbase;
+        let m_t = rw.mass + rb.mass + fh.mass + fw.mass;
+        // Point masses at (x, z): rear hub (0, -r_R), front hub (w, -r_F).
+        let parts = [
+            (rw.mass, 0.0, -rw.radius),
+            (rb.mass, rb.x, rb.z),
+            (fh.mass, fh.x, fh.z),
+            (fw.mass, w, -fw.radius),
+        ];
+        let x_t = parts.iter().map(|(m, x, _)| m * x).sum::<f64>() / m_t;
+        let z_t = parts.iter().map(|(m, _, z)| m * z).sum::<f64>() / m_t;
+        // Eq A4: T_xx = I_Rxx + I_Bxx + I_Hxx + I_Fxx + m_R r_R^2 + m_B z_B^2 + m_H z_H^2 + m_F r_F^2.
+        let txx = rw.inertia_diameter
+            + rb.ixx
+            + fh.ixx
+            + fw.inertia_diameter
+            + parts.iter().map(|(m, _, z)| m * z * z).sum::<f64>();
+        // T_xz = I_Bxz + I_Hxz - m_B x_B z_B - m_H x_H z_H + m_F w r_F.
+        let txz = rb.ixz + fh.ixz - parts.iter().map(|(m, x, z)| m * x * z).sum::<f64>();
+        // T_zz = I_Rzz + I_Bzz + I_Hzz + I_Fzz + m_B x_B^2 + m_H x_H^2 + m_F w^2 (I_Rzz = I_Rxx).
+        let tzz = rw.inertia_diameter
+            + rb.izz
+            + fh.izz
+            + fw.inertia_diameter
+            + parts.iter().map(|(m, x, _)| m * x * x).sum::<f64>();
+        let iyy_mass_centre = rw.inertia_axle
+            + rb.iyy
+            + fh.iyy
+            + fw.inertia_axle
+            + parts
+                .iter()
+                .map(|(m, x, z)| m * ((x - x_t).powi(2) + (z - z_t).powi(2)))
+                .sum::<f64>();
+        MassProperties { total_mass: m_t, x: x_t, z: z_t, txx, txz, tzz, iyy_mass_centre }
+    }
+
+    /// Height of the mass centre above the ground, h = -z_T, m.
+    pub fn height(&self) -> f64 {
+        -self.z
+    }
+
+    /// Roll inertia about the longitudinal axis through the mass centre,
+    /// T_xx - m_T z_T^2, kg m^2.
+    pub fn ixx_mass_centre(&self) -> f64 {
+        self.txx - self.total_mass * self.z * self.z
+    }
+}

@@ -1,0 +1,385 @@
+//! The one description of a bicycle that every model is derived from.
+//!
+//! A [`Bicycle`] holds the 25 parameters of Meijaard et al. (2007) Table 1 plus the
+//! gravitational acceleration. They are stored **in the benchmark's own axes**, as published:
+//! origin at the rear contact point, `x` forward, `y` to the right, `z` down (so a mass centre
+//! above the ground has a negative `z`). The world frame of the engine and the recordings is
+//! `x` forward, `y` left, `z` up; the map between them is the rotation by pi about `x`,
+//! `(x, y, z)_world = (x, -y, -z)_benchmark`. Under that proper rotation an inertia tensor keeps
+//! every entry except the `xz` (and `xy`) products, which change sign: a body's `I_xz` in the
+//! world frame is `-I_xz` of the benchmark. Nothing else changes.
+//!
+//! Sign convention of the public API (the benchmark's): roll positive = lean to the right,
+//! steer positive = steer to the right, yaw positive = heading turns right (seen from above,
+//! clockwise).
+//!
+//! Submodules: [`presets`] (named parameter sets with their sources), [`params_file`]
+//! (BicycleParameters `*Benchmark.txt` import), [`derived`] (mass, mass centre, inertia about
+//! the rear contact line).
+
+pub mod derived;
+pub mod geometry;
+pub mod params_file;
+pub mod presets;
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A wheel: a rigid body of revolution about its axle, mass centre at its hub.
+///
+/// Inertias are about the hub, in the wheel's own axes (`xx` = `zz` about any diameter, `yy`
+/// about the axle).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wheel {
+    /// Radius r, m. Zero is a skate (legal for the analytic models only).
+    pub radius: f64,
+    /// Mass m, kg.
+    pub mass: f64,
+    /// Moment of inertia about a diameter, I_xx = I_zz, kg m^2.
+    pub inertia_diameter: f64,
+    /// Moment of inertia about the axle (spin), I_yy, kg m^2.
+    pub inertia_axle: f64,
+}
+
+/// A rigid body of the bicycle (rear body with rider, or front assembly), symmetric about the
+/// bicycle's plane, in the benchmark's axes (x forward, y right, z down, origin at the rear
+/// contact point).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Mass centre, forward of the rear contact point, m.
+    pub x: f64,
+    /// Mass centre, benchmark z (down positive: negative above the ground), m.
+    pub z: f64,
+    /// Moment of inertia about the mass centre, about x, kg m^2.
+    pub ixx: f64,
+    /// Moment of inertia about the mass centre, about y, kg m^2.
+    pub iyy: f64,
+    /// Moment of inertia about the mass centre, about z, kg m^2.
+    pub izz: f64,
+    /// Product of inertia about the mass centre, benchmark sign (`I_xz` of the benchmark
+    /// tensor `[[Ixx,0,Ixz],[0,Iyy,0],[Ixz,0,Izz]]`), kg m^2.
+    pub ixz: f64,
+}
+
+/// The benchmark bicycle description: Meijaard et al. 2007 Table 1 plus gravity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bicycle {
+    /// Name of the parameter set (preset name or file name).
+    pub name: String,
+    /// Wheelbase w: distance between the wheel contact points in the upright reference
+    /// configuration, m.
+    pub wheelbase: f64,
+    /// Trail c: distance from the front contact point back to where the steer axis meets the
+    /// ground, m (positive = steer axis meets the ground ahead of the front contact).
+    pub trail: f64,
+    /// Steer axis tilt lambda: angle of the steer axis from the vertical, rad, positive = axis
+    /// tilted back (head angle = pi/2 - lambda).
+    pub steer_axis_tilt: f64,
+    /// Gravitational acceleration g, m/s^2.
+    pub gravity: f64,
+    /// Rear wheel R.
+    pub rear_wheel: Wheel,
+    /// Rear body B: frame with the rider rigidly attached.
+    pub rear_body: Body,
+    /// Front assembly H: fork and handlebar.
+    pub front_assembly: Body,
+    /// Front wheel F.
+    pub front_wheel: Wheel,
+}
+
+/// Keys of the 26 scalar parameters, in BicycleParameters' order and spelling.
+pub const PARAMETER_KEYS: [&str; 26] = [
+    "w", "c", "lam", "g", "rR", "mR", "IRxx", "IRyy", "xB", "zB", "mB", "IBxx", "IByy", "IBzz",
+    "IBxz", "xH", "zH", "mH", "IHxx", "IHyy", "IHzz", "IHxz", "rF", "mF", "IFxx", "IFyy",
+];
+
+/// Unit and meaning of each parameter key, for messages and reports.
+pub fn parameter_doc(key: &str) -> Option<(&'static str, &'static str)> {
+    Some(match key {
+        "w" => ("m", "wheelbase"),
+        "c" => ("m", "trail"),
+        "lam" => ("rad", "steer axis tilt from vertical"),
+        "g" => ("m/s^2", "gravitational acceleration"),
+        "rR" => ("m", "rear wheel radius"),
+        "mR" => ("kg", "rear wheel mass"),
+        "IRxx" => ("kg m^2", "rear wheel inertia about a diameter"),
+        "IRyy" => ("kg m^2", "rear wheel inertia about the axle"),
+        "xB" => ("m", "rear body mass centre, forward"),
+        "zB" => ("m", "rear body mass centre, z down"),
+        "mB" => ("kg", "rear body (frame + rider) mass"),
+        "IBxx" => ("kg m^2", "rear body inertia xx"),
+        "IByy" => ("kg m^2", "rear body inertia yy"),
+        "IBzz" => ("kg m^2", "rear body inertia zz"),
+        "IBxz" => ("kg m^2", "rear body product of inertia xz"),
+        "xH" => ("m", "front assembly mass centre, forward"),
+        "zH" => ("m", "front assembly mass centre, z down"),
+        "mH" => ("kg", "front assembly mass"),
+        "IHxx" => ("kg m^2", "front assembly inertia xx"),
+        "IHyy" => ("kg m^2", "front assembly inertia yy"),
+        "IHzz" => ("kg m^2", "front assembly inertia zz"),
+        "IHxz" => ("kg m^2", "front assembly product of inertia xz"),
+        "rF" => ("m", "front wheel radius"),
+        "mF" => ("kg", "front wheel mass"),
+        "IFxx" => ("kg m^2", "front wheel inertia about a diameter"),
+        "IFyy" => ("kg m^2", "front wheel inertia about the axle"),
+        _ => return None,
+    })
+}
+
+/// A parameter that fails validation, or a key that does not exist.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParameterError {
+    /// A parameter's value is outside what is physically allowed.
+    #[error("bicycle '{bicycle}': parameter {field} = {value} is not allowed: {allowed}")]
+    Invalid {
+        /// Name of the bicycle.
+        bicycle: String,
+        /// Parameter key (see [`PARAMETER_KEYS`]) or body name.
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// A key that is not one of [`PARAMETER_KEYS`].
+    #[error("unknown bicycle parameter '{0}' (allowed: {keys})", keys = PARAMETER_KEYS.join(", "))]
+    UnknownKey(String),
+}
+
+impl Bicycle {
+    /// Value of the parameter `key` (one of [`PARAMETER_KEYS`]), SI units.
+    pub fn get(&self, key: &str) -> Result<f64, ParameterError> {
+        let b = self;
+        Ok(match key {
+            "w" => b.wheelbase,
+            "c" => b.trail,
+            "lam" => b.steer_axis_tilt,
+            "g" => b.gravity,
+            "rR" => b.rear_wheel.radius,
+            "mR" => b.rear_wheel.mass,
+            "IRxx" => b.rear_wheel.inertia_diameter,
+            "IRyy" => b.rear_wheel.inertia_axle,
+            "xB" => b.rear_body.x,
+            "zB" => b.rear_body.z,
+            "mB" => b.rear_body.mass,
+            "IBxx" => b.rear_body.ixx,
+            "IByy" => b.rear_body.iyy,
+            "IBzz" => b.rear_body.izz,
+            "IBxz" => b.rear_body.ixz,
+            "xH" => b.front_assembly.x,
+            "zH" => b.front_assembly.z,
+            "mH" => b.front_assembly.mass,
+            "IHxx" => b.front_assembly.ixx,
+            "IHyy" => b.front_assembly.iyy,
+            "IHzz" => b.front_assembly.izz,
+            "IHxz" => b.front_assembly.ixz,
+            "rF" => b.front_wheel.radius,
+            "mF" => b.front_wheel.mass,
+            "IFxx" => b.front_wheel.inertia_diameter,
+            "IFyy" => b.front_wheel.inertia_axle,
+            other => return Err(ParameterError::UnknownKey(other.to_string())),
+        })
+    }
+
+    /// Mutable access to the parameter `key` (one of [`PARAMETER_KEYS`]).
+    pub fn get_mut(&mut self, key: &str) -> Result<&mut f64, ParameterError> {
+        let b = self;
+        Ok(match key {
+            "w" => &mut b.wheelbase,
+            "c" => &mut b.trail,
+            "lam" => &mut b.steer_axis_tilt,
+            "g" => &mut b.gravity,
+            "rR" => &mut b.rear_wheel.radius,
+            "mR" => &mut b.rear_wheel.mass,
+            "IRxx" => &mut b.rear_wheel.inertia_diameter,
+            "IRyy" => &mut b.rear_wheel.inertia_axle,
+            "xB" => &mut b.rear_body.x,
+            "zB" => &mut b.rear_body.z,
+            "mB" => &mut b.rear_body.mass,
+            "IBxx" => &mut b.rear_body.ixx,
+            "IByy" => &mut b.rear_body.iyy,
+            "IBzz" => &mut b.rear_body.izz,
+            "IBxz" => &mut b.rear_body.ixz,
+            "xH" => &mut b.front_assembly.x,
+            "zH" => &mut b.front_assembly.z,
+            "mH" => &mut b.front_assembly.mass,
+            "IHxx" => &mut b.front_assembly.ixx,
+            "IHyy" => &mut b.front_assembly.iyy,
+            "IHzz" => &mut b.front_assembly.izz,
+            "IHxz" => &mut b.front_assembly.ixz,
+            "rF" => &mut b.front_wheel.radius,
+            "mF" => &mut b.front_wheel.mass,
+            "IFxx" => &mut b.front_wheel.inertia_diameter,
+            "IFyy" => &mut b.front_wheel.inertia_axle,
+            other => return Err(ParameterError::UnknownKey(other.to_string())),
+        })
+    }
+
+    /// Set the parameter `key` to `value` (not validated: call [`Bicycle::validate`]).
+    pub fn set(&mut self, key: &str, value: f64) -> Result<(), ParameterError> {
+        *self.get_mut(key)? = value;
+        Ok(())
+    }
+
+    /// Check every parameter; the first failure names the field, its value and what is
+    /// allowed.
+    ///
+    /// Rules: finite numbers only; masses >= 0 with a positive total; radii >= 0; w > 0;
+    /// |lambda| < pi/2; g > 0; every inertia tensor positive semi-definite with principal
+    /// moments obeying the triangle inequality (a physically realisable body).
+    pub fn validate(&self) -> Result<(), ParameterError> {
+        let bad = |field: &str, value: f64, allowed: &str| ParameterError::Invalid {
+            bicycle: self.name.clone(),
+            field: field.to_string(),
+            value,
+            allowed: allowed.to_string(),
+        };
+        for key in PARAMETER_KEYS {
+            let v = self.get(key)?;
+            if !v.is_finite() {
+                return Err(bad(key, v, "a finite number"));
+            }
+        }
+        for key in ["mR", "mB", "mH", "mF"] {
+            let v = self.get(key)?;
+            if v < 0.0 {
+                return Err(bad(key, v, "a mass >= 0 kg"));
+            }
+        }
+        let total = self.rear_wheel.mass
+            + self.rear_body.mass
+            + self.front_assembly.mass
+            + self.front_wheel.mass;
+        if total <= 0.0 {
+            return Err(bad("mR+mB+mH+mF", total, "a total mass > 0 kg"));
+        }
+        for key in ["rR", "rF"] {
+            let v = self.get(key)?;
+            if v < 0.0 {
+                return Err(bad(key, v, "a radius >= 0 m"));
+            }
+        }
+        if self.wheelbase <= 0.0 {
+            return Err(bad("w", self.wheelbase, "a wheelbase > 0 m"));
+        }
+        if self.steer_axis_tilt.abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(bad(
+                "lam",
+                self.steer_axis_tilt,
+                "a steer axis tilt with |lam| < pi/2 rad",
+            ));
+        }
+        if self.gravity <= 0.0 {
+            return Err(bad("g", self.gravity, "g > 0 m/s^2"));
+        }
+        let tensors = [
+            ("IRxx", wheel_tensor(&self.rear_wheel), ["IRxx", "IRyy"]),
+            ("IBxx", body_tensor(&self.rear_body), ["IBxx", "IBxz"]),
+            ("IHxx", body_tensor(&self.front_assembly), ["IHxx", "IHxz"]),
+            ("IFxx", wheel_tensor(&self.front_wheel), ["IFxx", "IFyy"]),
+        ];
+        for (field, tensor, keys) in tensors {
+            if let Err(why) = check_realisable(&tensor) {
+                let label = format!("{} (inertia tensor with {})", field, keys.join(", "));
+                return Err(bad(&label, self.get(field)?, &why));
+            }
+        }
+        Ok(())
+    }
+
+    /// Total mass and mass centre; see [`derived::MassProperties`].
+    pub fn mass_properties(&self) -> derived::MassProperties {
+        derived::MassProperties::of(self)
+    }
+}
+
+/// The 3x3 inertia tensor of a wheel about its hub, benchmark axes.
+pub fn wheel_tensor(w: &Wheel) -> [[f64; 3]; 3] {
+    [
+        [w.inertia_diameter, 0.0, 0.0],
+        [0.0, w.inertia_axle, 0.0],
+        [0.0, 0.0, w.inertia_diameter],
+    ]
+}
+
+/// The 3x3 inertia tensor of a body about its mass centre, benchmark axes.
+pub fn body_tensor(b: &Body) -> [[f64; 3]; 3] {
+    [[b.ixx, 0.0, b.ixz], [0.0, b.iyy, 0.0], [b.ixz, 0.0, b.izz]]
+}
+
+/// Principal moments of a symmetric 3x3 tensor, ascending.
+pub fn principal_moments(t: &[[f64; 3]; 3]) -> [f64; 3] {
+    let m = nalgebra::Matrix3::from_fn(|i, j| t[i][j]);
+    let e = m.symmetric_eigenvalues();
+    let mut v = [e[0], e[1], e[2]];
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// A tensor is realisable by a body when its principal moments are >= 0 and each is at most
+/// the sum of the other two (mass is never negative and lies at real distances).
+fn check_realisable(t: &[[f64; 3]; 3]) -> Result<(), String> {
+    let p = principal_moments(t);
+    let scale = p[2].abs().max(1e-300);
+    let tol = 1e-9 * scale;
+    if p[0] < -tol {
+        return Err(format!(
+            "a positive semi-definite inertia tensor (its smallest principal moment is {:.6e} kg m^2)",
+            p[0]
+        ));
+    }
+    if p[0] + p[1] < p[2] - tol {
+        return Err(format!(
+            "principal moments that obey the triangle inequality (here {:.6e} + {:.6e} < {:.6e} kg m^2)",
+            p[0], p[1], p[2]
+        ));
+    }
+    Ok(())
+}
+
+impl fmt::Display for Bicycle {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "bicycle '{}' (Meijaard 2007 parameters, benchmark axes: x forward, y right, z down)", self.name)?;
+        for key in PARAMETER_KEYS {
+            let (unit, doc) = parameter_doc(key).unwrap_or(("", ""));
+            let v = self.get(key).unwrap_or(f64::NAN);
+            writeln!(f, "  {key:<5} = {v:>14.8} {unit:<7} {doc}")?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn get_set_roundtrip_every_key() {
+        let mut b = presets::benchmark();
+        for (i, key) in PARAMETER_KEYS.iter().enumerate() {
+            b.set(key, i as f64 + 0.5).unwrap();
+        }
+        for (i, key) in PARAMETER_KEYS.iter().enumerate() {
+            assert_eq!(b.get(key).unwrap(), i as f64 + 0.5, "{key}");
+        }
+        assert!(matches!(b.get("nope"), Err(ParameterError::UnknownKey(_))));
+    }
+
+    #[test]
+    fn principal_moments_of_a_rotated_tensor() {
+        // diag(1, 2, 3) rotated by 30 deg about y: same principal moments.
+        let (s, c) = (0.5f64, 3f64.sqrt() / 2.0);
+        let ixx = 1.0 * c * c + 3.0 * s * s;
+        let izz = 1.0 * s * s + 3.0 * c * c;
+        let ixz = (1.0 - 3.0) * s * c;
+        let p = principal_moments(&[[ixx, 0.0, ixz], [0.0, 2.0, 0.0], [ixz, 0.0, izz]]);
+        for (got, want) in p.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((got - want).abs() < 1e-12);
+        }
+    }
+}
