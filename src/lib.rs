@@ -6,3 +6,4 @@
 
 pub mod bicycle;
 pub mod trace;
+pub mod analytic;
