@@ -7,3 +7,6 @@
 pub mod bicycle;
 pub mod trace;
 pub mod analytic;
+pub mod scene;
+pub mod signal;
+pub mod control;

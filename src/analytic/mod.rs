@@ -29,3 +29,99 @@ impl<F: Fn(f64) -> SteerSample + Send + Sync> SteerSignal for F {
         self(t)
     }
 }
+
+pub mod astrom;
+pub mod huang;
+pub mod roll_model;
+
+/// Why a model cannot be built for a bicycle.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{model} model cannot use bicycle '{bicycle}': {why}")]
+pub struct ModelError {
+    /// Model name.
+    pub model: &'static str,
+    /// Bicycle name.
+    pub bicycle: String,
+    /// What is wrong.
+    pub why: String,
+}
+
+/// Time series of a model run on a fixed grid, public convention, SI units.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trajectory {
+    /// Sample times, s.
+    pub time: Vec<f64>,
+    /// Roll, rad (positive = lean right).
+    pub roll: Vec<f64>,
+    /// Roll rate, rad/s.
+    pub roll_rate: Vec<f64>,
+    /// Steer, rad (positive = steer right).
+    pub steer: Vec<f64>,
+    /// Steer rate, rad/s.
+    pub steer_rate: Vec<f64>,
+    /// Yaw, rad (positive = heading turned right).
+    pub yaw: Vec<f64>,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: Vec<f64>,
+    /// Rear contact, world x (forward), m.
+    pub x: Vec<f64>,
+    /// Rear contact, world y (left), m.
+    pub y: Vec<f64>,
+    /// Steer torque the model needs to follow its steer, N m (Whipple with prescribed steer
+    /// only; empty otherwise).
+    pub steer_torque: Vec<f64>,
+}
+
+impl Trajectory {
+    /// An empty trajectory with room for `n` samples.
+    pub fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Trajectory {
+            time: v(),
+            roll: v(),
+            roll_rate: v(),
+            steer: v(),
+            steer_rate: v(),
+            yaw: v(),
+            yaw_rate: v(),
+            x: v(),
+            y: v(),
+            steer_torque: Vec::new(),
+        }
+    }
+
+    /// Append one sample.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        t: f64,
+        roll: f64,
+        roll_rate: f64,
+        steer: f64,
+        steer_rate: f64,
+        yaw: f64,
+        yaw_rate: f64,
+        x: f64,
+        y: f64,
+    ) {
+        self.time.push(t);
+        self.roll.push(roll);
+        self.roll_rate.push(roll_rate);
+        self.steer.push(steer);
+        self.steer_rate.push(steer_rate);
+        self.yaw.push(yaw);
+        self.yaw_rate.push(yaw_rate);
+        self.x.push(x);
+        self.y.push(y);
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+}

@@ -1,0 +1,705 @@
+//! Scene files: one TOML file describes a run (bicycle, initial state, steer, drive, duration,
+//! step, models, tolerances, outputs). Unknown keys are rejected; every error names the file,
+//! the line and the key, and says what is allowed.
+//!
+//! All quantities SI (angles in radians), public sign convention (roll right, steer right
+//! positive). See `scenes/*.toml` for annotated examples; [`EMBEDDED`] lists the scenes
+//! compiled into the binary.
+
+use crate::analytic::huang::{Eq18Reading, InertiaReading};
+use crate::bicycle::{params_file, presets, Bicycle};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Scenes compiled into the binary: (name, TOML text). The first is the default.
+pub const EMBEDDED: &[(&str, &str)] = &[
+    ("huang_balance", include_str!("../scenes/huang_balance.toml")),
+    ("huang_sine_steer", include_str!("../scenes/huang_sine_steer.toml")),
+    ("benchmark_stable_5ms", include_str!("../scenes/benchmark_stable_5ms.toml")),
+    ("benchmark_weave_3ms", include_str!("../scenes/benchmark_weave_3ms.toml")),
+    ("benchmark_capsize_7ms", include_str!("../scenes/benchmark_capsize_7ms.toml")),
+    ("countersteer", include_str!("../scenes/countersteer.toml")),
+    ("tms", include_str!("../scenes/tms.toml")),
+    ("large_lean", include_str!("../scenes/large_lean.toml")),
+];
+
+/// A parsed, validated scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name (file stem of outputs).
+    pub name: String,
+    /// One-line description.
+    #[serde(default)]
+    pub description: String,
+    /// Simulated duration, s.
+    pub duration: f64,
+    /// Time step of the engine and the models, s.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Which bicycle.
+    pub bicycle: BicycleSpec,
+    /// Initial state.
+    pub initial: InitialSpec,
+    /// How the steer is driven.
+    #[serde(default)]
+    pub steer: SteerSpec,
+    /// How the rear wheel is driven.
+    #[serde(default)]
+    pub drive: DriveSpec,
+    /// Engine settings.
+    #[serde(default)]
+    pub engine: EngineSpec,
+    /// Which analytic models to run and how.
+    #[serde(default)]
+    pub models: ModelsSpec,
+    /// Tolerances for the divergence time, per state.
+    #[serde(default)]
+    pub tolerances: Tolerances,
+    /// Output settings.
+    #[serde(default)]
+    pub outputs: OutputsSpec,
+}
+
+fn default_dt() -> f64 {
+    1e-3
+}
+
+/// Which bicycle: a preset or a BicycleParameters file, plus per-parameter overrides.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BicycleSpec {
+    /// Preset name: `benchmark`, `huang`, `tms`.
+    pub preset: Option<String>,
+    /// Path to a BicycleParameters `*Benchmark.txt` file (relative to the scene file).
+    pub file: Option<PathBuf>,
+    /// Parameter overrides by Meijaard key (`w`, `c`, `lam`, `mB`, ...), SI units.
+    #[serde(default)]
+    pub overrides: BTreeMap<String, f64>,
+}
+
+/// Initial state, public convention.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// Forward speed, m/s.
+    pub speed: f64,
+    /// Roll, rad (positive = lean right).
+    #[serde(default)]
+    pub roll: f64,
+    /// Roll rate, rad/s.
+    #[serde(default)]
+    pub roll_rate: f64,
+    /// Steer, rad (positive = steer right).
+    #[serde(default)]
+    pub steer: f64,
+    /// Steer rate, rad/s.
+    #[serde(default)]
+    pub steer_rate: f64,
+}
+
+/// How the steer is driven.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SteerSpec {
+    /// No steer torque: the steer is free (the Whipple case).
+    #[default]
+    Free,
+    /// The steer angle follows a signal.
+    Prescribed {
+        /// The signal.
+        signal: Signal,
+    },
+    /// A rider who only steers: a PD law into the lean, steer_cmd = kp roll + kd roll_rate,
+    /// through a second-order rider filter.
+    Controller(ControllerSpec),
+    /// A steer torque profile, N m.
+    Torque {
+        /// The torque signal (its value is a torque in N m).
+        signal: Signal,
+    },
+}
+
+/// A scalar signal of time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Signal {
+    /// `value` for all t.
+    Constant {
+        /// Value.
+        value: f64,
+    },
+    /// 0 before `time`, `value` after; optionally back to 0 after `time + width`.
+    Step {
+        /// Value after the step.
+        value: f64,
+        /// Step time, s.
+        time: f64,
+        /// Duration of the pulse, s (a step when absent).
+        width: Option<f64>,
+    },
+    /// `offset + amplitude sin(2 pi frequency t + phase)`.
+    Sine {
+        /// Amplitude.
+        amplitude: f64,
+        /// Frequency, Hz.
+        frequency: f64,
+        /// Phase, rad.
+        #[serde(default)]
+        phase: f64,
+        /// Offset.
+        #[serde(default)]
+        offset: f64,
+    },
+    /// Linear chirp from `f0` to `f1` Hz over `duration` s: `amplitude sin(2 pi (f0 t + (f1 -
+    /// f0) t^2 / (2 duration)))`.
+    Chirp {
+        /// Amplitude.
+        amplitude: f64,
+        /// Start frequency, Hz.
+        f0: f64,
+        /// End frequency, Hz.
+        f1: f64,
+        /// Sweep duration, s.
+        duration: f64,
+    },
+    /// Samples from a CSV file with columns `time,value` (header row), linearly
+    /// interpolated, held at the ends. Path relative to the scene file.
+    Csv {
+        /// File path.
+        path: PathBuf,
+    },
+}
+
+/// The rider's PD steer law.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Proportional gain on roll, rad of steer per rad of roll (positive = steer into the
+    /// lean). Required unless `design` is given.
+    pub kp: Option<f64>,
+    /// Derivative gain on roll rate, s.
+    pub kd: Option<f64>,
+    /// Design kp, kd by pole placement on an analytic model instead.
+    pub design: Option<DesignSpec>,
+    /// Natural frequency of the rider's second-order steer filter, rad/s.
+    #[serde(default = "default_filter_frequency")]
+    pub filter_frequency: f64,
+    /// Damping ratio of the rider's steer filter.
+    #[serde(default = "default_filter_damping")]
+    pub filter_damping: f64,
+    /// Roll setpoint the rider aims for (rad), to command turns.
+    #[serde(default)]
+    pub roll_setpoint: Option<Signal>,
+}
+
+fn default_filter_frequency() -> f64 {
+    40.0
+}
+fn default_filter_damping() -> f64 {
+    0.8
+}
+
+/// Pole placement of the PD gains on a second-order model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSpec {
+    /// Model to design on: `huang` or `astrom`.
+    pub model: String,
+    /// Desired closed-loop natural frequency, rad/s.
+    pub natural_frequency: f64,
+    /// Desired closed-loop damping ratio.
+    pub damping: f64,
+}
+
+/// How the rear wheel is driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DriveSpec {
+    /// No torque (the Whipple case).
+    #[default]
+    Free,
+    /// Rear wheel held at its initial spin by a velocity motor (Huang's omega_1 constant).
+    ConstantRearWheelSpeed,
+}
+
+/// Engine settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EngineSpec {
+    /// Solver substeps per step.
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    /// Coulomb friction coefficient between tyres and ground.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Tyre crown radius, m (0 = knife edge).
+    #[serde(default)]
+    pub tyre_crown_radius: f64,
+}
+
+fn default_substeps() -> usize {
+    4
+}
+fn default_friction() -> f64 {
+    1.0
+}
+
+impl Default for EngineSpec {
+    fn default() -> Self {
+        EngineSpec { substeps: 4, friction: 1.0, tyre_crown_radius: 0.0 }
+    }
+}
+
+/// How an analytic model is driven in the comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DriveMode {
+    /// The model is fed the engine's measured steer (motor error does not count).
+    #[default]
+    Replay,
+    /// The model runs the scene's own steer law on its own state.
+    ClosedLoop,
+}
+
+impl DriveMode {
+    /// Name in scene files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            DriveMode::Replay => "replay",
+            DriveMode::ClosedLoop => "closed_loop",
+        }
+    }
+}
+
+/// Which models to run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelsSpec {
+    /// Models: any of `huang`, `huang_as_published`, `astrom`, `whipple`.
+    #[serde(default = "default_models")]
+    pub run: Vec<String>,
+    /// `replay` or `closed_loop`.
+    #[serde(default)]
+    pub drive: DriveMode,
+    /// Huang's I_xx reading for the model called `huang`.
+    #[serde(default)]
+    pub huang_inertia: InertiaReading,
+    /// Huang's eq 18 coefficient reading.
+    #[serde(default)]
+    pub huang_eq18: Eq18Reading,
+}
+
+fn default_models() -> Vec<String> {
+    vec!["huang".into(), "astrom".into(), "whipple".into()]
+}
+
+impl Default for ModelsSpec {
+    fn default() -> Self {
+        ModelsSpec {
+            run: default_models(),
+            drive: DriveMode::default(),
+            huang_inertia: InertiaReading::default(),
+            huang_eq18: Eq18Reading::default(),
+        }
+    }
+}
+
+/// Model names accepted in `models.run`.
+pub const MODEL_NAMES: [&str; 4] = ["huang", "huang_as_published", "astrom", "whipple"];
+
+/// Absolute error thresholds for the divergence time of each state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerances {
+    /// Roll, rad.
+    #[serde(default = "tol_roll")]
+    pub roll: f64,
+    /// Roll rate, rad/s.
+    #[serde(default = "tol_roll_rate")]
+    pub roll_rate: f64,
+    /// Steer, rad.
+    #[serde(default = "tol_roll")]
+    pub steer: f64,
+    /// Yaw, rad.
+    #[serde(default = "tol_yaw")]
+    pub yaw: f64,
+}
+
+fn tol_roll() -> f64 {
+    0.01
+}
+fn tol_roll_rate() -> f64 {
+    0.05
+}
+fn tol_yaw() -> f64 {
+    0.05
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances { roll: tol_roll(), roll_rate: tol_roll_rate(), steer: tol_roll(), yaw: tol_yaw() }
+    }
+}
+
+/// Output settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsSpec {
+    /// Interval between logged samples in the recording and the CSV, s.
+    #[serde(default = "default_log_every")]
+    pub log_every: f64,
+}
+
+fn default_log_every() -> f64 {
+    0.01
+}
+
+impl Default for OutputsSpec {
+    fn default() -> Self {
+        OutputsSpec { log_every: default_log_every() }
+    }
+}
+
+/// A scene that cannot be used, located in its file.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file cannot be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// File path.
+        path: String,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// TOML syntax, unknown key or wrong type (the message has line, column and key).
+    #[error("{path}: {message}")]
+    Parse {
+        /// File path.
+        path: String,
+        /// toml's message, with line, column and a snippet.
+        message: String,
+    },
+    /// A value that parses but is not allowed.
+    #[error("{path}:{line}: key '{key}' = {value}: {allowed}")]
+    Invalid {
+        /// File path.
+        path: String,
+        /// 1-based line (0 when the key is absent from the file and a default is wrong).
+        line: usize,
+        /// Dotted key, e.g. `initial.speed`.
+        key: String,
+        /// The value, as text.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+}
+
+/// A scene with where it came from (for relative paths and messages).
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    /// The scene.
+    pub scene: Scene,
+    /// The file's text.
+    pub text: String,
+    /// Where it came from (`<embedded:name>` for built-in scenes).
+    pub origin: String,
+    /// Folder for relative paths.
+    pub base_dir: PathBuf,
+}
+
+impl LoadedScene {
+    /// The embedded scene `name`.
+    pub fn embedded(name: &str) -> Option<Result<Self, SceneError>> {
+        EMBEDDED.iter().find(|(n, _)| *n == name).map(|(n, text)| {
+            parse(text, &format!("<embedded:{n}.toml>"), Path::new("."))
+        })
+    }
+
+    /// Load a scene from a path, or an embedded scene by name when no such file exists.
+    pub fn load(spec: &str) -> Result<Self, SceneError> {
+        let path = Path::new(spec);
+        if !path.exists() {
+            if let Some(s) = Self::embedded(spec.trim_end_matches(".toml")) {
+                return s;
+            }
+        }
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SceneError::Io { path: spec.to_string(), source })?;
+        let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        parse(&text, spec, &base)
+    }
+
+    /// The bicycle the scene describes (preset or file, overrides applied, validated).
+    pub fn bicycle(&self) -> Result<Bicycle, SceneError> {
+        resolve_bicycle(&self.scene, &self.text, &self.origin, &self.base_dir)
+    }
+
+    /// Resolve a path given in the scene relative to the scene's folder.
+    pub fn resolve_path(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() { p.to_path_buf() } else { self.base_dir.join(p) }
+    }
+
+    /// An invalid-value error for `key`, located in this scene's text.
+    pub fn invalid(&self, key: &str, value: impl ToString, allowed: impl ToString) -> SceneError {
+        invalid(&self.text, &self.origin, key, value, allowed)
+    }
+}
+
+/// Parse and validate scene text. `origin` names the file in messages.
+pub fn parse(text: &str, origin: &str, base_dir: &Path) -> Result<LoadedScene, SceneError> {
+    let scene: Scene = toml::from_str(text)
+        .map_err(|e| SceneError::Parse { path: origin.to_string(), message: e.to_string() })?;
+    let loaded = LoadedScene {
+        scene,
+        text: text.to_string(),
+        origin: origin.to_string(),
+        base_dir: base_dir.to_path_buf(),
+    };
+    validate(&loaded)?;
+    Ok(loaded)
+}
+
+fn invalid(text: &str, origin: &str, key: &str, value: impl ToString, allowed: impl ToString) -> SceneError {
+    SceneError::Invalid {
+        path: origin.to_string(),
+        line: locate_key(text, key).unwrap_or(0),
+        key: key.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+/// Line (1-based) where a dotted key such as `initial.speed` or `steer.signal.amplitude` is
+/// set: the key's last segment inside the table named by the rest, or written as a dotted key
+/// or an inline table field. A best-effort textual search (the TOML has parsed already).
+pub fn locate_key(text: &str, dotted: &str) -> Option<usize> {
+    let parts: Vec<&str> = dotted.split('.').collect();
+    let (last, tables) = parts.split_last()?;
+    let mut current: Vec<String> = Vec::new();
+    let mut fallback = None;
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.starts_with('[') {
+            let name = line.trim_matches(|c| c == '[' || c == ']').trim();
+            current = name.split('.').map(|s| s.trim().to_string()).collect();
+            continue;
+        }
+        let Some((lhs, rhs)) = line.split_once('=') else { continue };
+        let lhs: Vec<String> = lhs.trim().split('.').map(|s| s.trim().to_string()).collect();
+        let mut full = current.clone();
+        full.extend(lhs.iter().cloned());
+        let want: Vec<String> = parts.iter().map(|s| s.to_string()).collect();
+        if full == want {
+            return Some(i + 1);
+        }
+        // Inline table: `signal = { kind = "sine", amplitude = 0.05 }`.
+        if full.len() < want.len() && want.starts_with(&full) && rhs.contains(&format!("{last}")) {
+            fallback = fallback.or(Some(i + 1));
+        }
+        if full.last().map(String::as_str) == Some(*last) && tables.is_empty() {
+            fallback = fallback.or(Some(i + 1));
+        }
+    }
+    fallback.or_else(|| {
+        // The table header itself, when the key is defaulted inside it.
+        let header = format!("[{}]", tables.join("."));
+        text.lines().position(|l| l.trim() == header).map(|i| i + 1)
+    })
+}
+
+fn resolve_bicycle(scene: &Scene, text: &str, origin: &str, base: &Path) -> Result<Bicycle, SceneError> {
+    let spec = &scene.bicycle;
+    let mut bicycle = match (&spec.preset, &spec.file) {
+        (Some(name), None) => presets::by_name(name).ok_or_else(|| {
+            invalid(text, origin, "bicycle.preset", format!("\"{name}\""), format!("one of {}", presets::PRESET_NAMES.join(", ")))
+        })?,
+        (None, Some(file)) => {
+            let path = if file.is_absolute() { file.clone() } else { base.join(file) };
+            params_file::load(&path)
+                .map_err(|e| invalid(text, origin, "bicycle.file", format!("\"{}\"", file.display()), e.to_string()))?
+                .bicycle
+        }
+        _ => {
+            return Err(invalid(text, origin, "bicycle", "(table)", "exactly one of 'preset' or 'file'"))
+        }
+    };
+    for (key, value) in &spec.overrides {
+        bicycle.set(key, *value).map_err(|e| {
+            invalid(text, origin, &format!("bicycle.overrides.{key}"), value, e.to_string())
+        })?;
+    }
+    bicycle.validate().map_err(|e| match &e {
+        crate::bicycle::ParameterError::Invalid { field, value, .. } => {
+            let key = field.split_whitespace().next().unwrap_or(field);
+            let line = locate_key(text, &format!("bicycle.overrides.{key}"))
+                .or_else(|| locate_key(text, "bicycle.preset"))
+                .or_else(|| locate_key(text, "bicycle.file"))
+                .unwrap_or(0);
+            SceneError::Invalid {
+                path: origin.to_string(),
+                line,
+                key: format!("bicycle ({field})"),
+                value: value.to_string(),
+                allowed: e.to_string(),
+            }
+        }
+        other => invalid(text, origin, "bicycle", "", other.to_string()),
+    })?;
+    Ok(bicycle)
+}
+
+fn check_signal(s: &LoadedScene, key: &str, sig: &Signal) -> Result<(), SceneError> {
+    let finite = |k: &str, v: f64| -> Result<(), SceneError> {
+        if v.is_finite() { Ok(()) } else { Err(s.invalid(&format!("{key}.{k}"), v, "a finite number")) }
+    };
+    match sig {
+        Signal::Constant { value } => finite("value", *value),
+        Signal::Step { value, time, width } => {
+            finite("value", *value)?;
+            finite("time", *time)?;
+            if let Some(w) = width {
+                if !(w.is_finite() && *w > 0.0) {
+                    return Err(s.invalid(&format!("{key}.width"), w, "a pulse width > 0 s"));
+                }
+            }
+            Ok(())
+        }
+        Signal::Sine { amplitude, frequency, phase, offset } => {
+            finite("amplitude", *amplitude)?;
+            finite("phase", *phase)?;
+            finite("offset", *offset)?;
+            if !(frequency.is_finite() && *frequency >= 0.0) {
+                return Err(s.invalid(&format!("{key}.frequency"), frequency, "a frequency >= 0 Hz"));
+            }
+            Ok(())
+        }
+        Signal::Chirp { amplitude, f0, f1, duration } => {
+            finite("amplitude", *amplitude)?;
+            for (k, v) in [("f0", f0), ("f1", f1)] {
+                if !(v.is_finite() && *v >= 0.0) {
+                    return Err(s.invalid(&format!("{key}.{k}"), v, "a frequency >= 0 Hz"));
+                }
+            }
+            if !(duration.is_finite() && *duration > 0.0) {
+                return Err(s.invalid(&format!("{key}.duration"), duration, "a duration > 0 s"));
+            }
+            Ok(())
+        }
+        Signal::Csv { path } => {
+            let p = s.resolve_path(path);
+            crate::signal::CsvSignal::load(&p)
+                .map(|_| ())
+                .map_err(|e| s.invalid(&format!("{key}.path"), format!("\"{}\"", path.display()), e.to_string()))
+        }
+    }
+}
+
+fn validate(s: &LoadedScene) -> Result<(), SceneError> {
+    let sc = &s.scene;
+    let positive = |key: &str, v: f64, what: &str| -> Result<(), SceneError> {
+        if v.is_finite() && v > 0.0 { Ok(()) } else { Err(s.invalid(key, v, what)) }
+    };
+    if sc.name.trim().is_empty()
+        || !sc.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(s.invalid("name", format!("\"{}\"", sc.name), "a non-empty name of letters, digits, '_' or '-' (it names output files)"));
+    }
+    positive("duration", sc.duration, "a duration > 0 s")?;
+    if sc.duration > 3600.0 {
+        return Err(s.invalid("duration", sc.duration, "at most 3600 s"));
+    }
+    if !(sc.dt.is_finite() && sc.dt > 0.0 && sc.dt <= 0.02) {
+        return Err(s.invalid("dt", sc.dt, "a step 0 < dt <= 0.02 s"));
+    }
+    if sc.duration / sc.dt > 2.0e7 {
+        return Err(s.invalid("dt", sc.dt, "at most 2e7 steps (duration / dt)"));
+    }
+    let init = &sc.initial;
+    for (k, v) in [("initial.speed", init.speed), ("initial.roll", init.roll), ("initial.roll_rate", init.roll_rate), ("initial.steer", init.steer), ("initial.steer_rate", init.steer_rate)] {
+        if !v.is_finite() {
+            return Err(s.invalid(k, v, "a finite number"));
+        }
+    }
+    if init.speed < 0.0 || init.speed > 50.0 {
+        return Err(s.invalid("initial.speed", init.speed, "a forward speed from 0 to 50 m/s"));
+    }
+    if init.roll.abs() >= 1.2 {
+        return Err(s.invalid("initial.roll", init.roll, "|roll| < 1.2 rad (about 69 deg)"));
+    }
+    if init.steer.abs() >= 1.2 {
+        return Err(s.invalid("initial.steer", init.steer, "|steer| < 1.2 rad"));
+    }
+    match &sc.steer {
+        SteerSpec::Free => {}
+        SteerSpec::Prescribed { signal } => check_signal(s, "steer.signal", signal)?,
+        SteerSpec::Torque { signal } => check_signal(s, "steer.signal", signal)?,
+        SteerSpec::Controller(c) => {
+            match (&c.kp, &c.kd, &c.design) {
+                (Some(kp), Some(kd), None) => {
+                    for (k, v) in [("steer.kp", kp), ("steer.kd", kd)] {
+                        if !v.is_finite() {
+                            return Err(s.invalid(k, v, "a finite gain"));
+                        }
+                    }
+                }
+                (None, None, Some(d)) => {
+                    if d.model != "huang" && d.model != "astrom" {
+                        return Err(s.invalid("steer.design.model", format!("\"{}\"", d.model), "\"huang\" or \"astrom\""));
+                    }
+                    positive("steer.design.natural_frequency", d.natural_frequency, "a frequency > 0 rad/s")?;
+                    positive("steer.design.damping", d.damping, "a damping ratio > 0")?;
+                }
+                _ => return Err(s.invalid("steer", "controller", "either both 'kp' and 'kd', or a 'design' table, not both")),
+            }
+            positive("steer.filter_frequency", c.filter_frequency, "a frequency > 0 rad/s")?;
+            positive("steer.filter_damping", c.filter_damping, "a damping ratio > 0")?;
+            if let Some(sp) = &c.roll_setpoint {
+                check_signal(s, "steer.roll_setpoint", sp)?;
+            }
+            if init.speed <= 0.0 {
+                return Err(s.invalid("initial.speed", init.speed, "a speed > 0 m/s for a steering rider"));
+            }
+        }
+    }
+    let e = &sc.engine;
+    if e.substeps == 0 || e.substeps > 64 {
+        return Err(s.invalid("engine.substeps", e.substeps, "1 to 64 substeps"));
+    }
+    if !(e.friction.is_finite() && e.friction >= 0.0) {
+        return Err(s.invalid("engine.friction", e.friction, "a friction coefficient >= 0"));
+    }
+    if !(e.tyre_crown_radius.is_finite() && e.tyre_crown_radius >= 0.0) {
+        return Err(s.invalid("engine.tyre_crown_radius", e.tyre_crown_radius, "a crown radius >= 0 m"));
+    }
+    for m in &sc.models.run {
+        if !MODEL_NAMES.contains(&m.as_str()) {
+            return Err(s.invalid("models.run", format!("\"{m}\""), format!("model names from {}", MODEL_NAMES.join(", "))));
+        }
+    }
+    let t = &sc.tolerances;
+    for (k, v) in [("tolerances.roll", t.roll), ("tolerances.roll_rate", t.roll_rate), ("tolerances.steer", t.steer), ("tolerances.yaw", t.yaw)] {
+        positive(k, v, "a tolerance > 0")?;
+    }
+    let le = sc.outputs.log_every;
+    if !(le.is_finite() && le >= sc.dt && le <= sc.duration.max(sc.dt)) {
+        return Err(s.invalid("outputs.log_every", le, format!("an interval from dt ({}) to the duration ({}) s", sc.dt, sc.duration)));
+    }
+    s.bicycle()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locate_key_finds_tables_and_inline_fields() {
+        let text = "name = \"x\"\n[initial]\nspeed = 4.0\n\n[steer]\nmode = \"prescribed\"\nsignal = { kind = \"sine\", amplitude = 0.05 }\n";
+        assert_eq!(locate_key(text, "name"), Some(1));
+        assert_eq!(locate_key(text, "initial.speed"), Some(3));
+        assert_eq!(locate_key(text, "steer.signal.amplitude"), Some(7));
+    }
+}
