@@ -6,6 +6,7 @@
 //! lean right, steer positive = steer right, yaw positive = heading turns right.
 
 pub mod integrate;
+pub mod whipple;
 
 /// A steer angle history given to a model as input: angle, rate and acceleration at a time.
 pub trait SteerSignal: Send + Sync {

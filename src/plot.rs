@@ -1,0 +1,377 @@
+//! PNG plots (plotters, bitmap backend, DejaVu Sans embedded through the `dejavu` crate so no
+//! system fonts are needed).
+//!
+//! - [`root_locus`]: real and imaginary parts of the Whipple eigenvalues against speed, as
+//!   in Meijaard et al. (2007) Fig. 3, with the self-stable band and the critical speeds,
+//!   and optional overlaid markers (e.g. eigenvalues identified from engine runs).
+
+use crate::analytic::whipple::{Complex, EigenReport};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// Why a plot could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlotError {
+    /// The embedded font could not be registered with plotters.
+    #[error("cannot register the embedded DejaVu Sans font with plotters")]
+    Font,
+    /// Nothing to plot (e.g. a report without speeds, or only non-finite speeds).
+    #[error("nothing to plot: {0}")]
+    Empty(String),
+    /// plotters failed to draw or to write the file.
+    #[error("cannot draw '{path}': {message}")]
+    Drawing {
+        /// Output path.
+        path: String,
+        /// plotters' error message.
+        message: String,
+    },
+}
+
+/// One eigenvalue to overlay on a [`root_locus`] at a speed: e.g. identified from an engine
+/// run.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EigenMarker {
+    /// Forward speed v, m/s.
+    pub speed: f64,
+    /// Eigenvalue s, 1/s. Its real part is drawn as a cross and, when `im != 0`, its `|im|`
+    /// as a triangle.
+    pub eigenvalue: Complex,
+}
+
+/// A labelled group of [`EigenMarker`]s, drawn in one colour with one legend entry.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MarkerSet {
+    /// Legend label, e.g. `engine (identified)`.
+    pub label: String,
+    /// The markers.
+    pub points: Vec<EigenMarker>,
+}
+
+/// Lower and upper limits of the eigenvalue axis of [`root_locus`], 1/s (the castor root
+/// reaches about -100 1/s at 10 m/s for the benchmark; it is clipped).
+pub const ROOT_LOCUS_Y_RANGE: (f64, f64) = (-10.0, 10.0);
+
+/// Size of the [`root_locus`] image, pixels.
+pub const ROOT_LOCUS_SIZE: (u32, u32) = (1200, 800);
+
+/// Family name under which the embedded font is registered.
+const FONT: &str = "sans-serif";
+
+/// Register DejaVu Sans (regular and bold) with plotters under "sans-serif", once per process.
+pub fn register_fonts() -> Result<(), PlotError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
+            && plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::Font)
+    }
+}
+
+const RE_COLOUR: RGBColor = RGBColor(31, 90, 180);
+const IM_COLOUR: RGBColor = RGBColor(230, 120, 20);
+const BAND_COLOUR: RGBColor = RGBColor(200, 235, 200);
+const CRIT_COLOUR: RGBColor = RGBColor(40, 40, 40);
+const MARKER_COLOURS: [RGBColor; 4] = [
+    RGBColor(200, 30, 40),
+    RGBColor(120, 40, 160),
+    RGBColor(20, 140, 120),
+    RGBColor(150, 100, 20),
+];
+
+/// Draw the root locus of `report` to the PNG file `path`: for each speed (m/s, x axis) the
+/// real parts (solid blue) and the non-negative imaginary parts (dashed orange) of the four
+/// eigenvalues (1/s, y axis clipped to [`ROOT_LOCUS_Y_RANGE`]), as in Meijaard et al. (2007)
+/// Fig. 3. The self-stable band (v_w, v_c) is shaded green, the weave and capsize speeds are
+/// marked with labelled vertical lines, and each of the optional `extra` marker sets is
+/// overlaid in its own colour (crosses = real part, triangles = |imaginary part|).
+///
+/// Curves are drawn by rank: at each speed the real parts (and the positive imaginary parts)
+/// are sorted, and the k-th values at neighbouring speeds are joined while their number does
+/// not change. Errors: no finite speed in the report, font or drawing failure.
+pub fn root_locus(
+    report: &EigenReport,
+    path: &Path,
+    extra: Option<&[MarkerSet]>,
+) -> Result<(), PlotError> {
+    register_fonts()?;
+    let rows: Vec<_> = report
+        .speeds
+        .iter()
+        .filter(|r| r.speed.is_finite())
+        .collect();
+    let (vmin, vmax) = rows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+            (lo.min(r.speed), hi.max(r.speed))
+        });
+    if rows.is_empty() {
+        return Err(PlotError::Empty(format!(
+            "report for '{}' has no finite speeds",
+            report.bicycle
+        )));
+    }
+    let (vmin, vmax) = if vmax > vmin {
+        (vmin, vmax)
+    } else {
+        (vmin - 0.5, vmax + 0.5)
+    };
+    let (ymin, ymax) = ROOT_LOCUS_Y_RANGE;
+    let draw_err = |e: &dyn std::fmt::Display| PlotError::Drawing {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+
+    let root = BitMapBackend::new(path, ROOT_LOCUS_SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
+    let title = format!(
+        "Eigenvalues against speed: '{}' (linearised Whipple, Meijaard et al. 2007)",
+        report.bicycle
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, (FONT, 26).into_font())
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(70)
+        .build_cartesian_2d(vmin..vmax, ymin..ymax)
+        .map_err(|e| draw_err(&e))?;
+
+    // Self-stable band, drawn first so that everything else is on top.
+    if let Some((lo, hi)) = report.stable_band() {
+        let (lo, hi) = (lo.max(vmin), hi.min(vmax));
+        if hi > lo {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(lo, ymin), (hi, ymax)],
+                    BAND_COLOUR.mix(0.6).filled(),
+                )))
+                .map_err(|e| draw_err(&e))?
+                .label("self-stable speed band")
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 6), (x + 20, y + 6)], BAND_COLOUR.filled())
+                });
+        }
+    }
+
+    chart
+        .configure_mesh()
+        .x_desc("forward speed v [m/s]")
+        .y_desc("eigenvalue s [1/s]")
+        .axis_desc_style((FONT, 20))
+        .label_style((FONT, 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(205, 205, 205))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+
+    // Zero line: stability boundary for the real parts.
+    chart
+        .draw_series(LineSeries::new(
+            [(vmin, 0.0), (vmax, 0.0)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| draw_err(&e))?;
+
+    // Real parts.
+    let re_at = |z: &[Complex; 4]| {
+        let mut v: Vec<f64> = z.iter().map(|z| z.re).filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let im_at = |z: &[Complex; 4]| {
+        let mut v: Vec<f64> = z
+            .iter()
+            .map(|z| z.im)
+            .filter(|x| x.is_finite() && *x > 0.0)
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let re_curves = rank_curves(
+        &rows
+            .iter()
+            .map(|r| (r.speed, re_at(&r.eigenvalues)))
+            .collect::<Vec<_>>(),
+    );
+    let im_curves = rank_curves(
+        &rows
+            .iter()
+            .map(|r| (r.speed, im_at(&r.eigenvalues)))
+            .collect::<Vec<_>>(),
+    );
+    let re_style = RE_COLOUR.stroke_width(3);
+    let im_style = IM_COLOUR.stroke_width(3);
+    let mut first = true;
+    for curve in re_curves.iter().flat_map(|c| clip_polyline(c, ymin, ymax)) {
+        let series = chart
+            .draw_series(LineSeries::new(curve, re_style))
+            .map_err(|e| draw_err(&e))?;
+        if first {
+            series
+                .label("real part Re(s)")
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], re_style));
+            first = false;
+        }
+    }
+    let mut first = true;
+    for curve in im_curves.iter().flat_map(|c| clip_polyline(c, ymin, ymax)) {
+        let series = chart
+            .draw_series(DashedLineSeries::new(curve, 10, 6, im_style))
+            .map_err(|e| draw_err(&e))?;
+        if first {
+            series
+                .label("imaginary part Im(s) > 0")
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], im_style));
+            first = false;
+        }
+    }
+
+    // Critical speeds.
+    let crit = [(report.weave_speed, "v_w"), (report.capsize_speed, "v_c")];
+    for (speed, name) in crit {
+        let Some(v) = speed.filter(|v| *v >= vmin && *v <= vmax) else {
+            continue;
+        };
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(v, ymin), (v, ymax)],
+                6,
+                4,
+                CRIT_COLOUR.stroke_width(2),
+            ))
+            .map_err(|e| draw_err(&e))?;
+        let label = format!("{name} = {v:.4} m/s");
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label,
+                (v, ymax - 0.4),
+                (FONT, 17).into_font().color(&CRIT_COLOUR),
+            )))
+            .map_err(|e| draw_err(&e))?;
+    }
+
+    // Overlaid markers.
+    for (k, set) in extra.unwrap_or(&[]).iter().enumerate() {
+        let colour = MARKER_COLOURS[k % MARKER_COLOURS.len()];
+        let inside = |x: f64, y: f64| x >= vmin && x <= vmax && y >= ymin && y <= ymax;
+        let re: Vec<(f64, f64)> = set
+            .points
+            .iter()
+            .map(|m| (m.speed, m.eigenvalue.re))
+            .filter(|&(x, y)| inside(x, y))
+            .collect();
+        let im: Vec<(f64, f64)> = set
+            .points
+            .iter()
+            .filter(|m| m.eigenvalue.im != 0.0)
+            .map(|m| (m.speed, m.eigenvalue.im.abs()))
+            .filter(|&(x, y)| inside(x, y))
+            .collect();
+        let style = colour.stroke_width(2);
+        chart
+            .draw_series(re.into_iter().map(|p| Cross::new(p, 6, style)))
+            .map_err(|e| draw_err(&e))?
+            .label(format!("{} (x: Re, triangle: |Im|)", set.label))
+            .legend(move |(x, y)| Cross::new((x + 10, y), 6, style));
+        chart
+            .draw_series(im.into_iter().map(|p| TriangleMarker::new(p, 6, style)))
+            .map_err(|e| draw_err(&e))?;
+    }
+
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .label_font((FONT, 17))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(150, 150, 150))
+        .margin(12)
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+    root.present().map_err(|e| draw_err(&e))?;
+    Ok(())
+}
+
+/// Join the k-th sorted values at neighbouring speeds into polylines: a curve runs while the
+/// number of values per speed stays the same.
+fn rank_curves(rows: &[(f64, Vec<f64>)]) -> Vec<Vec<(f64, f64)>> {
+    let mut done = Vec::new();
+    let mut open: Vec<Vec<(f64, f64)>> = Vec::new();
+    for (speed, values) in rows {
+        if values.len() != open.len() {
+            done.append(&mut open);
+            open = vec![Vec::new(); values.len()];
+        }
+        for (curve, y) in open.iter_mut().zip(values) {
+            curve.push((*speed, *y));
+        }
+    }
+    done.append(&mut open);
+    done.retain(|c| !c.is_empty());
+    done
+}
+
+/// Split a polyline into the pieces inside `ymin <= y <= ymax`, cutting segments that cross a
+/// limit at the limit (linear interpolation).
+fn clip_polyline(points: &[(f64, f64)], ymin: f64, ymax: f64) -> Vec<Vec<(f64, f64)>> {
+    let inside = |y: f64| y >= ymin && y <= ymax;
+    let cut = |a: (f64, f64), b: (f64, f64), y: f64| {
+        let t = (y - a.1) / (b.1 - a.1);
+        (a.0 + t * (b.0 - a.0), y)
+    };
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for (i, &p) in points.iter().enumerate() {
+        if inside(p.1) {
+            if cur.is_empty() && i > 0 {
+                let prev = points[i - 1];
+                let limit = if prev.1 > ymax { ymax } else { ymin };
+                cur.push(cut(prev, p, limit));
+            }
+            cur.push(p);
+        } else if !cur.is_empty() {
+            let prev = points[i - 1];
+            let limit = if p.1 > ymax { ymax } else { ymin };
+            cur.push(cut(prev, p, limit));
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if cur.len() > 1 {
+        out.push(cur);
+    } else if cur.len() == 1 {
+        out.push(vec![cur[0], cur[0]]);
+    }
+    out.retain(|c| !c.is_empty());
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_cuts_at_the_limits() {
+        let pts = [(0.0, 0.0), (1.0, 20.0), (2.0, 0.0)];
+        let pieces = clip_polyline(&pts, -10.0, 10.0);
+        assert_eq!(pieces.len(), 2);
+        assert_eq!(pieces[0], vec![(0.0, 0.0), (0.5, 10.0)]);
+        assert_eq!(pieces[1], vec![(1.5, 10.0), (2.0, 0.0)]);
+    }
+
+    #[test]
+    fn rank_curves_break_when_the_count_changes() {
+        let rows = vec![
+            (0.0, vec![]),
+            (1.0, vec![1.0]),
+            (2.0, vec![2.0]),
+            (3.0, vec![1.0, 3.0]),
+        ];
+        let c = rank_curves(&rows);
+        assert_eq!(c.len(), 3);
+    }
+}
