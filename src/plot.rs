@@ -205,8 +205,8 @@ pub fn root_locus(
             .map(|r| (r.speed, im_at(&r.eigenvalues)))
             .collect::<Vec<_>>(),
     );
-    let re_style = RE_COLOUR.stroke_width(3);
-    let im_style = IM_COLOUR.stroke_width(3);
+    let re_style = RE_COLOUR.stroke_width(2);
+    let im_style = IM_COLOUR.stroke_width(2);
     let mut first = true;
     for curve in re_curves.iter().flat_map(|c| clip_polyline(c, ymin, ymax)) {
         let series = chart
@@ -250,7 +250,7 @@ pub fn root_locus(
         chart
             .draw_series(std::iter::once(Text::new(
                 label,
-                (v, ymax - 0.4),
+                (v + 0.006 * (vmax - vmin), ymax - 0.3),
                 (FONT, 17).into_font().color(&CRIT_COLOUR),
             )))
             .map_err(|e| draw_err(&e))?;
@@ -286,7 +286,7 @@ pub fn root_locus(
 
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
+        .position(SeriesLabelPosition::LowerRight)
         .label_font((FONT, 17))
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(150, 150, 150))

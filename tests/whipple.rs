@@ -632,6 +632,9 @@ fn root_locus_png_is_written() {
     }
     let tms_report = EigenReport::new(&presets::tms(), &speeds).unwrap();
     root_locus(&tms_report, &dir.path().join("tms.png"), None).unwrap();
+    if let Ok(keep) = std::env::var("BIKECHECK_KEEP_PNG") {
+        std::fs::copy(dir.path().join("tms.png"), format!("{keep}.tms.png")).unwrap();
+    }
     let empty = EigenReport {
         speeds: vec![],
         ..report

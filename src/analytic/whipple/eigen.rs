@@ -524,9 +524,9 @@ mod tests {
 
     #[test]
     fn whipple_quartic_rejects_degenerate_input() {
-        assert!(quartic_roots(&[1.0, 0.0, 0.0, 0.0, 0.0])
+        assert!(quartic_roots(&[0.0, 0.0, 0.0, 0.0, 1.0])
             .iter()
-            .all(|z| z.re == 0.0));
+            .all(|z| z.re == 0.0 && z.im == 0.0));
         assert!(quartic_roots(&[1.0, 2.0, 3.0, 4.0, 0.0])[0].re.is_nan());
         assert!(quartic_roots(&[f64::NAN, 2.0, 3.0, 4.0, 1.0])[0]
             .re
