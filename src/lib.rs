@@ -1,12 +1,19 @@
 //! bikecheck: cross-checks analytic bicycle-balance models against a rigid-body engine.
 //!
 //! Data flows one way: [`scene`] -> [`bicycle`] parameters -> models ([`analytic`],
-//! [`engine`]) -> time series -> [`compare`] -> report and trace ([`record`]).
+//! [`engine`]) -> time series ([`run`]) -> [`compare`] -> [`report`] and trace ([`trace`],
+//! recorded by [`record`]).
 #![warn(missing_docs)]
 
-pub mod bicycle;
-pub mod trace;
 pub mod analytic;
+pub mod bicycle;
+pub mod compare;
+pub mod control;
+pub mod engine;
+pub mod plot;
+pub mod record;
+pub mod report;
+pub mod run;
 pub mod scene;
 pub mod signal;
-pub mod control;
+pub mod trace;
