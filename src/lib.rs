@@ -4,6 +4,7 @@
 //! [`engine`]) -> time series -> [`compare`] -> report and trace ([`record`]).
 #![warn(missing_docs)]
 
-pub mod bicycle;
-pub mod trace;
 pub mod analytic;
+pub mod bicycle;
+pub mod engine;
+pub mod trace;

@@ -1,0 +1,583 @@
+//! Building the rapier scene: four bodies with the benchmark's mass properties, a multibody
+//! (reduced coordinates) of three revolute joints, the ground, the tyres, and an initial state
+//! that rolls without slip.
+
+use super::contact::{Tyre, TyreHook, WheelContact};
+use super::convert::{iso_to_g, mat_to_g, vec_to_g};
+use super::{EngineError, EngineSettings, InitialState};
+use crate::bicycle::geometry::{
+    pitch_for_contact, pose, BicyclePose, Configuration, FrameGeometry,
+};
+use crate::bicycle::{Bicycle, Body, Wheel};
+use nalgebra::{Matrix3, Point3, SMatrix, SVector, Translation3, Vector3};
+use rapier3d_f64::pipeline::PhysicsWorld;
+use rapier3d_f64::prelude::{
+    ActiveHooks, ColliderBuilder, ColliderHandle, MassProperties, MultibodyIndex,
+    RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle,
+};
+
+/// Mass properties of one body in its rapier local frame (axes parallel to the world's in the
+/// upright reference configuration, world z up).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BodyInertia {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Mass centre in the body's local frame, m.
+    pub com: Vector3<f64>,
+    /// Inertia tensor about the mass centre, local axes, kg m^2.
+    pub inertia: Matrix3<f64>,
+}
+
+/// Everything the engine needs to know about the bicycle after the scene is built.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Model {
+    /// Frame geometry from the parameters (world axes, rear hub origin).
+    pub geo: FrameGeometry,
+    /// Rear and front tyres.
+    pub tyres: [Tyre; 2],
+    /// Mass properties, in the order rear frame, rear wheel, front frame, front wheel. The rear
+    /// frame's rapier frame has its origin at the rear body's mass centre (see [`build`]).
+    pub inertia: [BodyInertia; 4],
+    /// Gravitational acceleration, m/s^2 (acting along -z).
+    pub gravity: f64,
+}
+
+/// Index of each body in [`Model::inertia`], [`Scene::bodies`] and [`Scene::links`].
+pub(crate) const REAR_FRAME: usize = 0;
+/// See [`REAR_FRAME`].
+pub(crate) const REAR_WHEEL: usize = 1;
+/// See [`REAR_FRAME`].
+pub(crate) const FRONT_FRAME: usize = 2;
+/// See [`REAR_FRAME`].
+pub(crate) const FRONT_WHEEL: usize = 3;
+
+/// The built rapier scene.
+pub(crate) struct Scene {
+    /// The rapier world (pipeline, sets, parameters).
+    pub world: PhysicsWorld,
+    /// The tyre contact hook.
+    pub hook: TyreHook,
+    /// Rigid bodies: rear frame, rear wheel, front frame, front wheel.
+    pub bodies: [RigidBodyHandle; 4],
+    /// Colliders: ground, rear tyre, front tyre.
+    pub ground: ColliderHandle,
+    /// Tyre detector colliders, rear then front.
+    pub tyres: [ColliderHandle; 2],
+    /// The multibody.
+    pub multibody: MultibodyIndex,
+    /// Multibody link ids of the four bodies.
+    pub links: [usize; 4],
+    /// Generalised-velocity indices of the rear axle, steer and front axle joints.
+    pub dofs: Dofs,
+    /// Bicycle model data.
+    pub model: Model,
+}
+
+/// Generalised-coordinate indices of the three revolute joints in the multibody's velocity
+/// vector (the root's six free coordinates come first).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Dofs {
+    /// Rear wheel spin relative to the rear frame (about the rear frame's +y, left).
+    pub rear_spin: usize,
+    /// Steer joint angle about the upward steer axis (public steer = minus this).
+    pub steer: usize,
+    /// Front wheel spin relative to the front frame (about its +y).
+    pub front_spin: usize,
+}
+
+/// Reject bicycles the engine cannot roll through contact, naming the field.
+pub(crate) fn check_supported(b: &Bicycle) -> Result<(), EngineError> {
+    let unsupported = |field: &str, value: f64, why: &str| EngineError::Unsupported {
+        field: field.to_string(),
+        value,
+        why: why.to_string(),
+    };
+    let wheels = [("R", &b.rear_wheel), ("F", &b.front_wheel)];
+    for (tag, w) in wheels {
+        if w.radius <= 0.0 {
+            return Err(unsupported(
+                &format!("r{tag}"),
+                w.radius,
+                "a wheel rolls on the ground through contact, so it needs a radius > 0 m",
+            ));
+        }
+        if w.mass <= 0.0 {
+            return Err(unsupported(
+                &format!("m{tag}"),
+                w.mass,
+                "a wheel is a dynamic rigid body of the engine and needs a mass > 0 kg",
+            ));
+        }
+        if w.inertia_axle <= 0.0 || w.inertia_diameter <= 0.0 {
+            let (field, value) = if w.inertia_axle <= 0.0 {
+                (format!("I{tag}yy"), w.inertia_axle)
+            } else {
+                (format!("I{tag}xx"), w.inertia_diameter)
+            };
+            return Err(unsupported(
+                &field,
+                value,
+                "a wheel without rotational inertia makes the multibody mass matrix singular",
+            ));
+        }
+    }
+    if b.rear_body.mass <= 0.0 {
+        return Err(unsupported(
+            "mB",
+            b.rear_body.mass,
+            "the rear body is the multibody's free root and needs a mass > 0 kg",
+        ));
+    }
+    if b.front_assembly.mass <= 0.0 {
+        return Err(unsupported(
+            "mH",
+            b.front_assembly.mass,
+            "the front assembly is a dynamic rigid body of the engine and needs a mass > 0 kg",
+        ));
+    }
+    Ok(())
+}
+
+/// Check the scene settings.
+pub(crate) fn check_settings(b: &Bicycle, s: &EngineSettings) -> Result<(), EngineError> {
+    let bad = |field: &str, value: f64, why: &str| EngineError::InvalidSetting {
+        field: field.to_string(),
+        value,
+        why: why.to_string(),
+    };
+    if !(s.dt.is_finite() && s.dt > 0.0) {
+        return Err(bad("dt", s.dt, "a time step > 0 s"));
+    }
+    if s.substeps == 0 || s.substeps > 1000 {
+        return Err(bad("substeps", s.substeps as f64, "1 to 1000 substeps"));
+    }
+    if !(s.friction.is_finite() && s.friction >= 0.0) {
+        return Err(bad("friction", s.friction, "a Coulomb coefficient >= 0"));
+    }
+    let r_min = b.rear_wheel.radius.min(b.front_wheel.radius);
+    if !(s.tyre_crown_radius.is_finite()
+        && s.tyre_crown_radius >= 0.0
+        && s.tyre_crown_radius < r_min)
+    {
+        return Err(bad(
+            "tyre_crown_radius",
+            s.tyre_crown_radius,
+            "a crown radius >= 0 m and below the smaller wheel radius",
+        ));
+    }
+    Ok(())
+}
+
+/// Inertia tensor of a benchmark body in world axes (z up): the map (x, -y, -z) flips the
+/// sign of I_xz, nothing else (see `crate::bicycle`).
+fn body_inertia_world(b: &Body) -> Matrix3<f64> {
+    Matrix3::new(b.ixx, 0.0, -b.ixz, 0.0, b.iyy, 0.0, -b.ixz, 0.0, b.izz)
+}
+
+/// Inertia tensor of a wheel about its hub (axle along y).
+fn wheel_inertia(w: &Wheel) -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(
+        w.inertia_diameter,
+        w.inertia_axle,
+        w.inertia_diameter,
+    ))
+}
+
+/// Mass properties of the four bodies in their rapier frames.
+fn inertias(b: &Bicycle, geo: &FrameGeometry) -> [BodyInertia; 4] {
+    [
+        // Rear frame: the rapier frame's origin is the rear body's mass centre.
+        BodyInertia {
+            mass: b.rear_body.mass,
+            com: Vector3::zeros(),
+            inertia: body_inertia_world(&b.rear_body),
+        },
+        BodyInertia {
+            mass: b.rear_wheel.mass,
+            com: Vector3::zeros(),
+            inertia: wheel_inertia(&b.rear_wheel),
+        },
+        BodyInertia {
+            mass: b.front_assembly.mass,
+            com: geo.front_assembly_com,
+            inertia: body_inertia_world(&b.front_assembly),
+        },
+        BodyInertia {
+            mass: b.front_wheel.mass,
+            com: Vector3::zeros(),
+            inertia: wheel_inertia(&b.front_wheel),
+        },
+    ]
+}
+
+/// Poses of the bodies with both tyres touching the ground: rear contact at the origin, yaw
+/// zero, the given roll and steer, and the pitch of the exact holonomic constraint.
+///
+/// For knife edges this is `pitch_for_contact`; a toroidal tyre's hub stands
+/// `(r - rho) cos(roll) + rho` above the ground instead of `r cos(roll)`, so the pose is shifted
+/// to put the rear tyre on the ground and the pitch solved by Newton's method on the front
+/// tyre's height.
+pub(crate) fn contact_pose(
+    geo: &FrameGeometry,
+    tyres: &[Tyre; 2],
+    roll: f64,
+    steer: f64,
+) -> Result<BicyclePose, EngineError> {
+    let no_contact = || {
+        EngineError::Unsupported {
+        field: "initial roll/steer".into(),
+        value: steer,
+        why: format!(
+            "no configuration with both wheels on the ground near upright for roll {roll} rad and steer {steer} rad"
+        ),
+    }
+    };
+    let lifted = |pitch: f64| -> (BicyclePose, f64) {
+        let mut p = pose(
+            geo,
+            &Configuration {
+                roll,
+                steer,
+                pitch,
+                ..Default::default()
+            },
+        );
+        let rear = tyres[0].lowest_point(
+            &Point3::from(p.rear_wheel.translation.vector),
+            &(p.rear_wheel.rotation * Vector3::y()),
+        );
+        shift_pose(&mut p, -rear.z);
+        let front = tyres[1].lowest_point(
+            &Point3::from(p.front_wheel.translation.vector),
+            &(p.front_wheel.rotation * Vector3::y()),
+        );
+        (p, front.z)
+    };
+    if tyres[0].crown == 0.0 && tyres[1].crown == 0.0 {
+        let pitch = pitch_for_contact(geo, roll, steer).ok_or_else(no_contact)?;
+        return Ok(pose(
+            geo,
+            &Configuration {
+                roll,
+                steer,
+                pitch,
+                ..Default::default()
+            },
+        ));
+    }
+    let mut pitch = 0.0;
+    for _ in 0..50 {
+        let (p, f) = lifted(pitch);
+        if f.abs() < 1e-14 {
+            return Ok(p);
+        }
+        let h = 1e-7;
+        let df = (lifted(pitch + h).1 - lifted(pitch - h).1) / (2.0 * h);
+        if !(df.abs() > 1e-12) {
+            return Err(no_contact());
+        }
+        pitch -= (f / df).clamp(-0.2, 0.2);
+    }
+    let (p, f) = lifted(pitch);
+    if f.abs() < 1e-10 && pitch.abs() < 1.0 {
+        Ok(p)
+    } else {
+        Err(no_contact())
+    }
+}
+
+/// Move every body and point of a pose up by `dz`.
+fn shift_pose(p: &mut BicyclePose, dz: f64) {
+    let t = Translation3::new(0.0, 0.0, dz);
+    for iso in [
+        &mut p.rear_frame,
+        &mut p.front_frame,
+        &mut p.rear_wheel,
+        &mut p.front_wheel,
+    ] {
+        *iso = t * *iso;
+    }
+    for pt in [
+        &mut p.rear_contact,
+        &mut p.front_contact,
+        &mut p.steer_axis_ground,
+    ] {
+        pt.z += dz;
+    }
+}
+
+/// Generalised velocities of the bicycle in the engine's own ordering, used to solve for a
+/// rolling initial state: rear hub velocity (3), rear frame angular velocity (3), rear wheel
+/// spin rate, steer joint rate (about the upward axis), front wheel spin rate; world frame.
+type Speeds = SVector<f64, 9>;
+
+/// Kinematic quantities that are linear in [`Speeds`]: velocities of the two tyre material
+/// points at the contact (3 + 3, zero when rolling without slip), roll rate, steer joint rate
+/// and forward speed of the rear contact point, for the pose `p`.
+fn rolling_rows(p: &BicyclePose, geo: &FrameGeometry, tyres: &[Tyre; 2], u: &Speeds) -> Speeds {
+    let v_hub = Vector3::new(u[0], u[1], u[2]);
+    let w_b = Vector3::new(u[3], u[4], u[5]);
+    let hub_r = Point3::from(p.rear_frame.translation.vector);
+    let hub_f = Point3::from(p.front_frame.translation.vector);
+    let axis_point = p.rear_frame * Point3::from(geo.steer_axis_point);
+    let e = p.rear_frame.rotation * geo.steer_axis;
+    let a_r = p.rear_wheel.rotation * Vector3::y();
+    let a_f = p.front_wheel.rotation * Vector3::y();
+    let c_r = tyres[0].lowest_point(&hub_r, &a_r);
+    let c_f = tyres[1].lowest_point(&hub_f, &a_f);
+    let w_rw = w_b + a_r * u[6];
+    let w_h = w_b + e * u[7];
+    let w_fw = w_h + a_f * u[8];
+    let v_axis = v_hub + w_b.cross(&(axis_point - hub_r));
+    let v_hub_f = v_axis + w_h.cross(&(hub_f - axis_point));
+    let slip_r = v_hub + w_rw.cross(&(c_r - hub_r));
+    let slip_f = v_hub_f + w_fw.cross(&(c_f - hub_f));
+    let rates = super::measure::euler_rates(&p.rear_frame.rotation, &w_b);
+    let speed = super::measure::rear_contact_speed(
+        &p.rear_frame.rotation,
+        &v_hub,
+        &rates,
+        tyres[0].radius - tyres[0].crown,
+    );
+    Speeds::from_column_slice(&[
+        slip_r.x,
+        slip_r.y,
+        slip_r.z,
+        slip_f.x,
+        slip_f.y,
+        slip_f.z,
+        rates.roll_rate,
+        u[7],
+        speed,
+    ])
+}
+
+/// Solve for the speeds that roll without slip at the given forward speed, roll rate and
+/// public steer rate. The map is linear, so its matrix is assembled column by column.
+fn rolling_speeds(
+    p: &BicyclePose,
+    geo: &FrameGeometry,
+    tyres: &[Tyre; 2],
+    init: &InitialState,
+) -> Result<Speeds, EngineError> {
+    let a = SMatrix::<f64, 9, 9>::from_fn(|i, j| {
+        let mut e = Speeds::zeros();
+        e[j] = 1.0;
+        rolling_rows(p, geo, tyres, &e)[i]
+    });
+    let mut rhs = Speeds::zeros();
+    rhs[6] = init.roll_rate;
+    rhs[7] = -init.steer_rate;
+    rhs[8] = init.speed;
+    a.lu().solve(&rhs).ok_or_else(|| EngineError::Unsupported {
+        field: "initial state".into(),
+        value: init.speed,
+        why: "the rolling constraints are singular in this configuration".into(),
+    })
+}
+
+/// Build the scene for `b` with settings `s`, in the initial state `init`.
+pub(crate) fn build(
+    b: &Bicycle,
+    s: &EngineSettings,
+    init: &InitialState,
+) -> Result<Scene, EngineError> {
+    check_supported(b)?;
+    b.validate().map_err(EngineError::Parameters)?;
+    check_settings(b, s)?;
+    for (field, v) in [
+        ("speed", init.speed),
+        ("roll", init.roll),
+        ("roll_rate", init.roll_rate),
+        ("steer", init.steer),
+        ("steer_rate", init.steer_rate),
+    ] {
+        if !v.is_finite() {
+            return Err(EngineError::InvalidSetting {
+                field: format!("initial {field}"),
+                value: v,
+                why: "a finite number".into(),
+            });
+        }
+    }
+    let geo = FrameGeometry::of(b);
+    let tyres = [
+        Tyre {
+            radius: b.rear_wheel.radius,
+            crown: s.tyre_crown_radius,
+        },
+        Tyre {
+            radius: b.front_wheel.radius,
+            crown: s.tyre_crown_radius,
+        },
+    ];
+    let model = Model {
+        geo,
+        tyres,
+        inertia: inertias(b, &geo),
+        gravity: b.gravity,
+    };
+    let p = contact_pose(&geo, &tyres, init.roll, init.steer)?;
+
+    let mut world = PhysicsWorld::new();
+    world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -b.gravity);
+    let ip = &mut world.integration_parameters;
+    ip.dt = s.dt;
+    ip.num_solver_iterations = s.substeps;
+    // CCD is for fast thin bodies; here it would only add cost.
+    ip.max_ccd_substeps = 0;
+    // Recycling would reuse stale contact points (hook pairs are never recycled anyway).
+    ip.contact_recycling = false;
+    // Let divergence show as non-finite numbers instead of being clamped at 400 m/s.
+    ip.normalized_max_linear_velocity = f64::MAX;
+
+    // Rapier frames: the rear frame's origin is the rear body's mass centre, because rapier
+    // integrates a free multibody root's origin with its mass-centre velocity (the root link
+    // has no origin-to-mass-centre shift), which is exact only when the two coincide.
+    let rear_frame_pose = p.rear_frame * Translation3::from(geo.rear_body_com);
+    let poses = [rear_frame_pose, p.rear_wheel, p.front_frame, p.front_wheel];
+    let mut bodies = [RigidBodyHandle::invalid(); 4];
+    for (i, pose_i) in poses.iter().enumerate() {
+        let mi = &model.inertia[i];
+        let mprops =
+            MassProperties::with_inertia_matrix(vec_to_g(&mi.com), mi.mass, mat_to_g(&mi.inertia));
+        let rb = RigidBodyBuilder::dynamic()
+            .pose(iso_to_g(pose_i))
+            .additional_mass_properties(mprops)
+            .can_sleep(false)
+            .build();
+        bodies[i] = world.bodies.insert(rb);
+    }
+
+    // Ground: a large fixed box whose top face is z = 0.
+    let ground = world.colliders.insert(
+        ColliderBuilder::cuboid(1.0e4, 1.0e4, 1.0)
+            .translation(rapier3d_f64::math::Vector::new(0.0, 0.0, -1.0))
+            .friction(s.friction)
+            .restitution(0.0)
+            .build(),
+    );
+    let mut tyre_colliders = [ColliderHandle::invalid(); 2];
+    for (k, (body, tyre)) in [
+        (bodies[REAR_WHEEL], tyres[0]),
+        (bodies[FRONT_WHEEL], tyres[1]),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let co = ColliderBuilder::ball(tyre.radius)
+            .density(0.0)
+            .friction(s.friction)
+            .restitution(0.0)
+            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+            .build();
+        tyre_colliders[k] = world
+            .colliders
+            .insert_with_parent(co, body, &mut world.bodies);
+    }
+    let hook = TyreHook {
+        wheels: [
+            WheelContact {
+                collider: tyre_colliders[0],
+                tyre: tyres[0],
+            },
+            WheelContact {
+                collider: tyre_colliders[1],
+                tyre: tyres[1],
+            },
+        ],
+        friction: s.friction,
+    };
+
+    // Joints, in rapier local frames (axes parallel to the world's in the reference
+    // configuration). Rear axle: rear frame -> rear wheel about y at the rear hub.
+    let y = rapier3d_f64::math::Vector::Y;
+    let rear_axle = RevoluteJointBuilder::new(y)
+        .local_anchor1(vec_to_g(&(-geo.rear_body_com)))
+        .local_anchor2(rapier3d_f64::math::Vector::ZERO)
+        .contacts_enabled(false);
+    // Steer: rear frame -> front frame about the tilted axis through w + c on the ground.
+    let steer = RevoluteJointBuilder::new(vec_to_g(&geo.steer_axis))
+        .local_anchor1(vec_to_g(&(geo.steer_axis_point - geo.rear_body_com)))
+        .local_anchor2(vec_to_g(&(geo.steer_axis_point - geo.front_hub)))
+        .contacts_enabled(false);
+    // Front axle: front frame -> front wheel about y at the front hub.
+    let front_axle = RevoluteJointBuilder::new(y)
+        .local_anchor1(rapier3d_f64::math::Vector::ZERO)
+        .local_anchor2(rapier3d_f64::math::Vector::ZERO)
+        .contacts_enabled(false);
+    let mbj = &mut world.multibody_joints;
+    let fail = |what: &str| EngineError::Engine(format!("rapier refused the {what} joint"));
+    mbj.insert(bodies[REAR_FRAME], bodies[REAR_WHEEL], rear_axle, true)
+        .ok_or_else(|| fail("rear axle"))?;
+    mbj.insert(bodies[REAR_FRAME], bodies[FRONT_FRAME], steer, true)
+        .ok_or_else(|| fail("steer"))?;
+    mbj.insert(bodies[FRONT_FRAME], bodies[FRONT_WHEEL], front_axle, true)
+        .ok_or_else(|| fail("front axle"))?;
+
+    let mut links = [0usize; 4];
+    let mut multibody = None;
+    for (i, h) in bodies.iter().enumerate() {
+        let l = mbj
+            .rigid_body_link(*h)
+            .ok_or_else(|| fail("multibody link"))?;
+        links[i] = l.id;
+        multibody = Some(l.multibody);
+    }
+    let multibody = multibody.ok_or_else(|| fail("multibody"))?;
+    let mb = world
+        .multibody_joints
+        .get_multibody_mut(multibody)
+        .ok_or_else(|| fail("multibody"))?;
+    let dof_of = |mb: &rapier3d_f64::prelude::Multibody, link: usize| {
+        mb.link(link)
+            .map(|l| l.assembly_id())
+            .ok_or_else(|| fail("link"))
+    };
+    let dofs = Dofs {
+        rear_spin: dof_of(mb, links[REAR_WHEEL])?,
+        steer: dof_of(mb, links[FRONT_FRAME])?,
+        front_spin: dof_of(mb, links[FRONT_WHEEL])?,
+    };
+    // Take the root pose from the rear frame body, then set the steer joint coordinate.
+    mb.forward_kinematics(&world.bodies, true);
+    let mut disp = vec![0.0; mb.ndofs()];
+    disp[dofs.steer] = -init.steer;
+    mb.apply_displacements(&disp);
+    mb.forward_kinematics(&world.bodies, false);
+    mb.update_rigid_bodies(&mut world.bodies, true);
+    // rapier gives every appended joint an angular damping of 0.1 by default; the model has
+    // none (it would slow the bicycle from 5 to 2.5 m/s in a minute).
+    mb.damping_mut().fill(0.0);
+
+    // Initial velocities: written into the generalised velocities (rapier overwrites rigid
+    // body velocities of multibody links from them).
+    let u = rolling_speeds(&p, &geo, &tyres, init)?;
+    let v_hub = Vector3::new(u[0], u[1], u[2]);
+    let w_b = Vector3::new(u[3], u[4], u[5]);
+    let com_b = p.rear_frame.rotation * geo.rear_body_com;
+    let v_root = v_hub + w_b.cross(&com_b);
+    {
+        let mut qd = mb.generalized_velocity_mut();
+        qd.fill(0.0);
+        for k in 0..3 {
+            qd[k] = v_root[k];
+            qd[3 + k] = w_b[k];
+        }
+        qd[dofs.rear_spin] = u[6];
+        qd[dofs.steer] = u[7];
+        qd[dofs.front_spin] = u[8];
+    }
+
+    Ok(Scene {
+        world,
+        hook,
+        bodies,
+        ground,
+        tyres: tyre_colliders,
+        multibody,
+        links,
+        dofs,
+        model,
+    })
+}

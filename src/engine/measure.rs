@@ -1,0 +1,214 @@
+//! Reading the engine state in the crate's conventions: poses from the multibody links,
+//! velocities from the generalised velocities through rapier's body Jacobians (the rigid-body
+//! velocities rapier keeps for multibody links can lag one substep), angles through
+//! `geometry::yaw_roll_pitch`, contact forces from the solver's accumulated impulses.
+
+use super::build::{Scene, FRONT_FRAME, FRONT_WHEEL, REAR_FRAME, REAR_WHEEL};
+use super::convert::{iso_from_g, vec_from_g};
+use crate::bicycle::geometry::{yaw_roll_pitch, BicyclePose};
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rapier3d_f64::prelude::{ColliderHandle, Multibody};
+
+/// Public Euler angles and their rates of the rear frame (yaw, roll, pitch as in
+/// `geometry::rear_frame_rotation`: `Rz(-yaw) Rx(roll) Ry(pitch)`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct EulerRates {
+    /// Yaw, rad, positive = heading turned right.
+    pub yaw: f64,
+    /// Roll, rad, positive = lean right.
+    pub roll: f64,
+    /// Pitch, rad, positive = nose down.
+    pub pitch: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Roll rate, rad/s.
+    pub roll_rate: f64,
+    /// Pitch rate, rad/s.
+    pub pitch_rate: f64,
+}
+
+/// Angles and rates of a rear frame with orientation `q` and world angular velocity `w`.
+///
+/// With heading h = -yaw, `w = h' z + roll' Rz x + pitch' Rz Rx y`, so in the heading frame
+/// `Rz^T w = (roll', pitch' cos(roll), h' + pitch' sin(roll))`.
+pub(crate) fn euler_rates(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> EulerRates {
+    let (yaw, roll, pitch) = yaw_roll_pitch(q);
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), -yaw);
+    let wp = rz.inverse() * w;
+    let pitch_rate = wp.y / roll.cos();
+    let heading_rate = wp.z - pitch_rate * roll.sin();
+    EulerRates {
+        yaw,
+        roll,
+        pitch,
+        yaw_rate: -heading_rate,
+        roll_rate: wp.x,
+        pitch_rate,
+    }
+}
+
+/// Forward speed of the rear contact point (the geometric point on the ground, not the tyre
+/// material), m/s: its velocity along the heading `f = Rz(h) x`.
+///
+/// The hub is `r_eff u` above the tyre's crown centre with `u = Rz(h) (0, -sin roll, cos roll)`
+/// (`r_eff` = r - rho), so `v_contact . f = v_hub . f - r_eff h' sin(roll)`.
+pub(crate) fn rear_contact_speed(
+    q: &UnitQuaternion<f64>,
+    v_hub: &Vector3<f64>,
+    rates: &EulerRates,
+    r_eff: f64,
+) -> f64 {
+    let _ = q;
+    let h = -rates.yaw;
+    let f = Vector3::new(h.cos(), h.sin(), 0.0);
+    v_hub.dot(&f) - r_eff * (-rates.yaw_rate) * rates.roll.sin()
+}
+
+/// Kinematic state of one body: pose of its rapier frame, mass centre, velocities (world).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BodyState {
+    /// Pose of the body's rapier frame.
+    pub pose: Isometry3<f64>,
+    /// Mass centre, world, m.
+    pub com: Point3<f64>,
+    /// Mass-centre velocity, m/s.
+    pub v: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub w: Vector3<f64>,
+}
+
+impl BodyState {
+    /// Velocity of the material point at `p`, m/s.
+    pub fn velocity_at(&self, p: &Point3<f64>) -> Vector3<f64> {
+        self.v + self.w.cross(&(p - self.com))
+    }
+}
+
+/// The multibody of a scene (always present once built).
+pub(crate) fn multibody(scene: &Scene) -> Option<&Multibody> {
+    scene.world.multibody_joints.get_multibody(scene.multibody)
+}
+
+/// Pose and velocities of body `i` (see `build::REAR_FRAME` ...).
+pub(crate) fn body_state(scene: &Scene, mb: &Multibody, i: usize) -> Option<BodyState> {
+    let link = mb.link(scene.links[i])?;
+    let pose = iso_from_g(link.local_to_world());
+    let com = pose * Point3::from(scene.model.inertia[i].com);
+    let j = mb.body_jacobian(scene.links[i]);
+    let v6 = j * mb.generalized_velocity();
+    Some(BodyState {
+        pose,
+        com,
+        v: Vector3::new(v6[0], v6[1], v6[2]),
+        w: Vector3::new(v6[3], v6[4], v6[5]),
+    })
+}
+
+/// All four bodies.
+pub(crate) fn body_states(scene: &Scene) -> Option<[BodyState; 4]> {
+    let mb = multibody(scene)?;
+    Some([
+        body_state(scene, mb, REAR_FRAME)?,
+        body_state(scene, mb, REAR_WHEEL)?,
+        body_state(scene, mb, FRONT_FRAME)?,
+        body_state(scene, mb, FRONT_WHEEL)?,
+    ])
+}
+
+/// The rear frame's pose with its origin at the rear hub (the crate's convention) from its
+/// rapier pose (origin at the rear body's mass centre).
+pub(crate) fn rear_frame_hub_pose(scene: &Scene, rapier_pose: &Isometry3<f64>) -> Isometry3<f64> {
+    rapier_pose * Translation3::from(-scene.model.geo.rear_body_com)
+}
+
+/// World poses of the bodies and key points, as `geometry::pose` gives them (wheels here
+/// carry their real spin angle).
+pub(crate) fn bicycle_pose(scene: &Scene, s: &[BodyState; 4]) -> BicyclePose {
+    let geo = &scene.model.geo;
+    let rear_frame = rear_frame_hub_pose(scene, &s[REAR_FRAME].pose);
+    let rear_contact = tyre_point(scene, s, 0);
+    let front_contact = tyre_point(scene, s, 1);
+    let steer_axis = rear_frame.rotation * geo.steer_axis;
+    let axis_point = rear_frame * Point3::from(geo.steer_axis_point);
+    let steer_axis_ground = if steer_axis.z.abs() > 1e-9 {
+        axis_point - steer_axis * (axis_point.z / steer_axis.z)
+    } else {
+        axis_point
+    };
+    BicyclePose {
+        rear_frame,
+        front_frame: s[FRONT_FRAME].pose,
+        rear_wheel: s[REAR_WHEEL].pose,
+        front_wheel: s[FRONT_WHEEL].pose,
+        rear_contact,
+        front_contact,
+        steer_axis_ground,
+        steer_axis,
+    }
+}
+
+/// Lowest point of tyre `k` (0 rear, 1 front).
+pub(crate) fn tyre_point(scene: &Scene, s: &[BodyState; 4], k: usize) -> Point3<f64> {
+    let wheel = if k == 0 {
+        &s[REAR_WHEEL]
+    } else {
+        &s[FRONT_WHEEL]
+    };
+    let hub = Point3::from(wheel.pose.translation.vector);
+    let axle = wheel.pose.rotation * Vector3::y();
+    scene.model.tyres[k].lowest_point(&hub, &axle)
+}
+
+/// Ground-plane directions of a wheel: (right, forward) unit vectors, from its axle (left).
+pub(crate) fn wheel_ground_axes(axle: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let forward = axle
+        .cross(&Vector3::z())
+        .try_normalize(1e-12)
+        .unwrap_or_else(Vector3::x);
+    let right = forward.cross(&Vector3::z());
+    (right, forward)
+}
+
+/// Total force of the ground on tyre `k` over the last step, world, N: the solver's
+/// accumulated impulses (sum over substeps) divided by the step.
+///
+/// rapier's impulse on collider 1 is `-n lambda` along the normal plus `t1 tau1 + t2 tau2`
+/// in the tangent basis `t1 = orthonormal_vector(-n)`, `t2 = -n x t1` (rapier
+/// `compute_tangent_contact_directions`).
+pub(crate) fn ground_force(scene: &Scene, tyre: ColliderHandle, dt: f64) -> Vector3<f64> {
+    let Some(pair) = scene.world.narrow_phase.contact_pair(scene.ground, tyre) else {
+        return Vector3::zeros();
+    };
+    let Some(rigid) = pair.rigid() else {
+        return Vector3::zeros();
+    };
+    let wheel_is_first = pair.collider1 == tyre;
+    let manifolds = if rigid.solver_clusters.is_empty() {
+        &rigid.manifolds
+    } else {
+        &rigid.solver_clusters
+    };
+    let mut total = Vector3::zeros();
+    for m in manifolds {
+        let n = vec_from_g(m.data.normal);
+        let d = -n;
+        let t1 = orthonormal_vector(&d);
+        let t2 = d.cross(&t1);
+        for pt in &m.points {
+            let on_first = d * pt.data.impulse
+                + t1 * pt.data.tangent_impulse[0]
+                + t2 * pt.data.tangent_impulse[1];
+            total += if wheel_is_first { on_first } else { -on_first };
+        }
+    }
+    total / dt
+}
+
+/// rapier's `OrthonormalBasis::orthonormal_vector` (Pixar's branchless basis, Duff et al.
+/// 2017), reproduced to decode tangent impulses.
+fn orthonormal_vector(v: &Vector3<f64>) -> Vector3<f64> {
+    let sign = 1.0f64.copysign(v.z);
+    let a = -1.0 / (sign + v.z);
+    let b = v.x * v.y * a;
+    Vector3::new(b, sign + v.y * v.y * a, -v.y)
+}

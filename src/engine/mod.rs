@@ -1,0 +1,625 @@
+//! The general rigid-body engine: the benchmark bicycle as a rapier3d-f64 multibody rolling on
+//! a flat ground through real contact with Coulomb friction.
+//!
+//! Model (Meijaard et al. 2007 bodies, nothing tuned to agree with any analytic model):
+//! - four dynamic bodies, each with its mass, mass centre and full inertia tensor (benchmark
+//!   z-down converted to the world's z-up: only `I_xz` changes sign);
+//! - a reduced-coordinate multibody (rapier `MultibodyJointSet`): the rear frame with rider is
+//!   the free root, a revolute rear axle, a revolute steer joint about the axis tilted back by
+//!   lambda that meets the ground at `w + c` (so wheelbase and trail are exactly the
+//!   parameters), and a revolute front axle;
+//! - each wheel touches a fixed ground through contact, at the exact lowest point of a
+//!   knife-edge rim or of a toroidal tyre of crown radius rho (see [`contact`]).
+//!
+//! Frames and signs: world x forward, y left, z up (see `crate::bicycle::geometry`); every
+//! public angle is in the benchmark convention: roll positive = lean right, steer positive =
+//! steer right, yaw positive = heading turned right.
+//!
+//! Submodules: `build` (scene and initial state), [`contact`] (tyre geometry and the contact
+//! hook), `measure` (state read-out), `convert` (nalgebra <-> glam).
+
+mod build;
+pub mod contact;
+mod convert;
+mod measure;
+
+use crate::bicycle::geometry::BicyclePose;
+use crate::bicycle::{Bicycle, ParameterError};
+use build::{Scene, FRONT_FRAME, FRONT_WHEEL, REAR_FRAME, REAR_WHEEL};
+use nalgebra::{Point3, Vector3};
+
+/// Scene and solver settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineSettings {
+    /// Time step of one [`Engine::step`], s (default 1e-3: 240 Hz is too coarse for
+    /// quantitative work; the error shrinks about in proportion to dt).
+    pub dt: f64,
+    /// rapier solver substeps per step (default 4).
+    pub substeps: usize,
+    /// Coulomb friction coefficient between tyre and ground (default 1.0).
+    pub friction: f64,
+    /// Crown radius rho of a toroidal tyre, m (default 0 = knife edge). The wheel radius stays
+    /// the hub height of the upright wheel; the tyre cross-section is a circle of radius rho.
+    pub tyre_crown_radius: f64,
+    /// Rear-wheel drive.
+    pub drive: Drive,
+}
+
+impl Default for EngineSettings {
+    fn default() -> Self {
+        EngineSettings {
+            dt: 1e-3,
+            substeps: 4,
+            friction: 1.0,
+            tyre_crown_radius: 0.0,
+            drive: Drive::Free,
+        }
+    }
+}
+
+/// Rear-wheel drive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Drive {
+    /// No drive torque: the rear wheel spins freely.
+    #[default]
+    Free,
+    /// A velocity servo on the rear axle holding the wheel's spin relative to the rear frame
+    /// at `omega = v0 / r_R` (v0 = the initial speed): an implicit damper of rate
+    /// [`SERVO_BANDWIDTH`] on the axle's inertia plus the whole bicycle's (m_T r_R^2), with
+    /// the target fed forward.
+    ConstantRearWheelSpeed,
+}
+
+/// Initial state, public convention. The bicycle starts rolling without slip: contact
+/// material points at rest, wheels spinning accordingly, pitch from the exact holonomic
+/// constraint, rear contact at the world origin, heading along +x.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct InitialState {
+    /// Forward speed of the rear contact point, m/s.
+    pub speed: f64,
+    /// Roll of the rear frame, rad, positive = lean right.
+    pub roll: f64,
+    /// Roll rate, rad/s.
+    pub roll_rate: f64,
+    /// Steer angle, rad, positive = steer right.
+    pub steer: f64,
+    /// Steer rate, rad/s.
+    pub steer_rate: f64,
+}
+
+/// Steer input for the coming steps (it persists until changed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SteerInput {
+    /// No steer torque: the front assembly turns freely.
+    Free,
+    /// Prescribed steer angle (rad) and rate (rad/s), public convention, as targets for the end
+    /// of the coming step (time() + dt). Realised by a servo, an implicit spring-damper on the
+    /// steer joint of bandwidth [`SERVO_BANDWIDTH`] (critically damped on the steer joint's
+    /// apparent inertia), with the rate fed forward; its torque is reported.
+    Angle {
+        /// Target steer angle, rad.
+        angle: f64,
+        /// Target steer rate, rad/s.
+        rate: f64,
+    },
+    /// Steer torque, N m, public sign (positive turns the handlebar right), applied to the front
+    /// frame and reacted on the rear frame.
+    Torque(f64),
+}
+
+/// Bandwidth of the steer and drive servos, rad/s. Both are implicit (rapier's joint springs
+/// and damping are backward Euler), so a bandwidth near 1/substep is stable; it only sets how
+/// stiffly the target is held.
+pub const SERVO_BANDWIDTH: f64 = 2000.0;
+
+/// State of the bicycle after a step. Angles public convention; vectors in the world frame
+/// (x forward, y left, z up) unless said otherwise.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngineState {
+    /// Time, s.
+    pub time: f64,
+    /// Roll of the rear frame, rad, positive = lean right.
+    pub roll: f64,
+    /// Roll rate, rad/s.
+    pub roll_rate: f64,
+    /// Steer angle, rad, positive = steer right.
+    pub steer: f64,
+    /// Steer rate, rad/s.
+    pub steer_rate: f64,
+    /// Yaw (heading), rad, positive = turned right (clockwise from above).
+    pub yaw: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Pitch of the rear frame, rad, positive = nose down.
+    pub pitch: f64,
+    /// Forward speed of the rear contact point along the heading, m/s.
+    pub speed: f64,
+    /// Spin rate of the rear wheel relative to the rear frame, about its axle (positive =
+    /// rolling forward), rad/s.
+    pub rear_wheel_rate: f64,
+    /// Spin rate of the front wheel relative to the front frame, rad/s, as `rear_wheel_rate`.
+    pub front_wheel_rate: f64,
+    /// Rear contact point (lowest point of the rear tyre), m.
+    pub rear_contact: [f64; 3],
+    /// Front contact point, m.
+    pub front_contact: [f64; 3],
+    /// Slip velocity of the rear tyre's material point at the contact, m/s:
+    /// [lateral (positive to the wheel's right), longitudinal (positive forward)].
+    pub rear_slip: [f64; 2],
+    /// Slip velocity of the front tyre's material point, m/s, as `rear_slip`.
+    pub front_slip: [f64; 2],
+    /// Normal force of the ground on the rear tyre over the last step, N.
+    pub rear_normal_force: f64,
+    /// Normal force on the front tyre, N.
+    pub front_normal_force: f64,
+    /// Friction force of the ground on the rear tyre over the last step, N:
+    /// [lateral (to the wheel's right), longitudinal (forward)].
+    pub rear_friction: [f64; 2],
+    /// Friction force on the front tyre, N, as `rear_friction`.
+    pub front_friction: [f64; 2],
+    /// Steer torque applied by the steer input over the last step, N m, public sign (for
+    /// [`SteerInput::Angle`] the servo's torque evaluated at the end of the step).
+    pub steer_torque: f64,
+    /// Drive torque on the rear wheel about its axle (positive drives forward), N m.
+    pub drive_torque: f64,
+    /// Kinetic + gravitational potential energy (zero at z = 0), J.
+    pub energy: f64,
+    /// Largest joint position error (anchor mismatch of the three joints), m. Reduced
+    /// coordinates keep it at rounding level; it is reported as a check.
+    pub constraint_error: f64,
+    /// Mass centre of the whole bicycle, m.
+    pub mass_centre: [f64; 3],
+}
+
+/// What can go wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// The bicycle has a parameter the engine cannot simulate (e.g. a zero wheel radius).
+    #[error("the engine cannot simulate {field} = {value}: {why}")]
+    Unsupported {
+        /// Parameter key or quantity.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// Why.
+        why: String,
+    },
+    /// A setting or input out of range.
+    #[error("invalid engine setting {field} = {value}: expected {why}")]
+    InvalidSetting {
+        /// Setting name.
+        field: String,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        why: String,
+    },
+    /// The parameters fail the bicycle's own validation.
+    #[error(transparent)]
+    Parameters(#[from] ParameterError),
+    /// The simulation diverged: a quantity became non-finite (or rapier quarantined a body,
+    /// or a speed exceeded [`DIVERGENCE_SPEED`]).
+    #[error("simulation diverged at t = {time} s: {state}")]
+    NonFinite {
+        /// Time of the step that diverged, s.
+        time: f64,
+        /// Which quantity went bad, and the last finite state.
+        state: String,
+    },
+    /// rapier refused something while building the scene.
+    #[error("rapier: {0}")]
+    Engine(String),
+}
+
+/// A body speed (m/s, or rad/s times 1 m) above which the simulation is declared diverged:
+/// no bicycle gets there, and beyond it the numbers only grow until they overflow.
+pub const DIVERGENCE_SPEED: f64 = 1.0e6;
+
+/// The benchmark bicycle in rapier.
+pub struct Engine {
+    scene: Scene,
+    settings: EngineSettings,
+    steer_input: SteerInput,
+    /// Servo gains on the steer joint: stiffness (N m/rad) and damping (N m s/rad).
+    steer_gains: (f64, f64),
+    /// Drive servo: damping (N m s/rad) and target spin rate (rad/s), when driven.
+    drive: Option<(f64, f64)>,
+    time: f64,
+    steer_torque: f64,
+    drive_torque: f64,
+    /// The last state that was finite.
+    last: EngineState,
+    /// Set once the simulation diverged: every further step returns it.
+    failed: Option<EngineError>,
+}
+
+impl Engine {
+    /// Build the bicycle `b` with settings `s` in the rolling initial state `init`.
+    ///
+    /// Errors: [`EngineError::Unsupported`] for a bicycle without wheel radius, mass or
+    /// inertia (e.g. the TMS preset); [`EngineError::Parameters`] for invalid parameters;
+    /// [`EngineError::InvalidSetting`] for settings out of range.
+    pub fn new(
+        b: &Bicycle,
+        s: &EngineSettings,
+        init: &InitialState,
+    ) -> Result<Engine, EngineError> {
+        let mut scene = build::build(b, s, init)?;
+        let (inv_inertia, m_total) = {
+            let mb = scene
+                .world
+                .multibody_joints
+                .get_multibody_mut(scene.multibody)
+                .ok_or_else(|| EngineError::Engine("multibody vanished".into()))?;
+            (
+                mb.dof_inverse_inertia(&scene.world.bodies),
+                b.mass_properties().total_mass,
+            )
+        };
+        let apparent = |dof: usize| 1.0 / inv_inertia[dof];
+        let wn = SERVO_BANDWIDTH;
+        let i_steer = apparent(scene.dofs.steer);
+        // Critically damped second-order servo: k = I wn^2, c = 2 I wn.
+        let steer_gains = (i_steer * wn * wn, 2.0 * i_steer * wn);
+        let drive = match s.drive {
+            Drive::Free => None,
+            Drive::ConstantRearWheelSpeed => {
+                let r = b.rear_wheel.radius;
+                let i_drive = apparent(scene.dofs.rear_spin) + m_total * r * r;
+                Some((i_drive * wn, init.speed / r))
+            }
+        };
+        let mut e = Engine {
+            scene,
+            settings: *s,
+            steer_input: SteerInput::Free,
+            steer_gains,
+            drive,
+            time: 0.0,
+            steer_torque: 0.0,
+            drive_torque: 0.0,
+            last: EngineState::default(),
+            failed: None,
+        };
+        e.last = e.measure().map_err(|bad| EngineError::NonFinite {
+            time: 0.0,
+            state: format!("{bad} non-finite in the initial state"),
+        })?;
+        Ok(e)
+    }
+
+    /// Set the steer input for the coming steps.
+    pub fn set_steer(&mut self, input: SteerInput) {
+        self.steer_input = input;
+    }
+
+    /// Advance one step of `dt` (with the substeps).
+    ///
+    /// Errors: [`EngineError::NonFinite`] when the state diverges (non-finite inputs
+    /// included); the engine then stays stopped and returns the same error.
+    pub fn step(&mut self) -> Result<(), EngineError> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        if let Err(bad) = self.apply_controls() {
+            return Err(self.fail(bad));
+        }
+        self.scene.world.step_with_events(&self.scene.hook, &());
+        self.time += self.settings.dt;
+        if !self.scene.world.quarantine().is_empty() {
+            return Err(self.fail("a body's pose or velocity (rapier quarantined it)".into()));
+        }
+        self.update_torques();
+        match self.measure() {
+            Ok(state) => {
+                self.last = state;
+                Ok(())
+            }
+            Err(bad) => Err(self.fail(bad)),
+        }
+    }
+
+    /// The state after the last step.
+    pub fn state(&self) -> EngineState {
+        self.last
+    }
+
+    /// World poses of the four bodies, the contacts and the steer axis (wheels with their spin).
+    pub fn pose(&self) -> BicyclePose {
+        match measure::body_states(&self.scene) {
+            Some(s) => measure::bicycle_pose(&self.scene, &s),
+            None => BicyclePose {
+                rear_frame: Default::default(),
+                front_frame: Default::default(),
+                rear_wheel: Default::default(),
+                front_wheel: Default::default(),
+                rear_contact: Point3::origin(),
+                front_contact: Point3::origin(),
+                steer_axis_ground: Point3::origin(),
+                steer_axis: Vector3::z(),
+            },
+        }
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The settings the engine was built with.
+    pub fn settings(&self) -> &EngineSettings {
+        &self.settings
+    }
+
+    /// Record a divergence and return its error.
+    fn fail(&mut self, what: String) -> EngineError {
+        let e = EngineError::NonFinite {
+            time: self.time,
+            state: format!("{what}; last finite state: {:?}", self.last),
+        };
+        self.failed = Some(e.clone());
+        e
+    }
+
+    /// Steer joint axis, world, pointing up.
+    fn steer_axis_world(&self, s: &[measure::BodyState; 4]) -> Vector3<f64> {
+        s[REAR_FRAME].pose.rotation * self.scene.model.geo.steer_axis
+    }
+
+    /// Write the steer and drive inputs into rapier: joint spring/damping and torque pairs.
+    fn apply_controls(&mut self) -> Result<(), String> {
+        let s = measure::body_states(&self.scene).ok_or("multibody missing")?;
+        let e = self.steer_axis_world(&s);
+        let axle = s[REAR_FRAME].pose.rotation * Vector3::y();
+        let (k, c) = self.steer_gains;
+        // Generalised force on the steer joint coordinate (about +e, = -public steer) fed
+        // forward, and the spring's rest position (joint coordinate).
+        let (steer_k, steer_c, steer_rest, steer_ff) = match self.steer_input {
+            SteerInput::Free => (0.0, 0.0, 0.0, 0.0),
+            SteerInput::Torque(t) => {
+                if !t.is_finite() {
+                    return Err(format!("steer torque input {t}"));
+                }
+                (0.0, 0.0, 0.0, -t)
+            }
+            SteerInput::Angle { angle, rate } => {
+                if !(angle.is_finite() && rate.is_finite()) {
+                    return Err(format!("steer angle input {angle}, rate {rate}"));
+                }
+                (k, c, -angle, c * -rate)
+            }
+        };
+        let (drive_c, drive_ff) = match self.drive {
+            Some((c, omega)) => (c, c * omega),
+            None => (0.0, 0.0),
+        };
+        let dofs = self.scene.dofs;
+        let links = self.scene.links;
+        let world = &mut self.scene.world;
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(self.scene.multibody)
+            .ok_or("multibody missing")?;
+        {
+            let damping = mb.damping_mut();
+            damping.fill(0.0);
+            damping[dofs.steer] = steer_c;
+            damping[dofs.rear_spin] = drive_c;
+        }
+        if let Some(link) = mb.link_mut(links[FRONT_FRAME]) {
+            // Index 3 = the first angular axis of the joint frame: the revolute's axis.
+            link.joint.set_spring(3, steer_k, steer_rest);
+        }
+        let b = self.scene.bodies;
+        let pairs = [
+            (b[FRONT_FRAME], e * steer_ff),
+            (b[REAR_FRAME], -e * steer_ff),
+            (b[REAR_WHEEL], axle * drive_ff),
+        ];
+        for h in b {
+            if let Some(rb) = world.bodies.get_mut(h) {
+                rb.reset_torques(false);
+            }
+        }
+        for (h, t) in pairs {
+            if let Some(rb) = world.bodies.get_mut(h) {
+                rb.add_torque(convert::vec_to_g(&t), false);
+            }
+        }
+        // The reaction of the drive torque on the rear frame.
+        if let Some(rb) = world.bodies.get_mut(b[REAR_FRAME]) {
+            rb.add_torque(convert::vec_to_g(&(-axle * drive_ff)), false);
+        }
+        Ok(())
+    }
+
+    /// Torques the inputs applied over the step just taken, public signs.
+    fn update_torques(&mut self) {
+        let Some(mb) = measure::multibody(&self.scene) else {
+            return;
+        };
+        let qd = mb.generalized_velocity();
+        let dofs = self.scene.dofs;
+        let q_steer = mb
+            .link(self.scene.links[FRONT_FRAME])
+            .map(|l| l.joint.coords()[3])
+            .unwrap_or(f64::NAN);
+        let (k, c) = self.steer_gains;
+        self.steer_torque = match self.steer_input {
+            SteerInput::Free => 0.0,
+            SteerInput::Torque(t) => t,
+            SteerInput::Angle { angle, rate } => {
+                // Joint-coordinate servo torque at the end of the step, back to public sign.
+                let tau = -k * (q_steer + angle) - c * (qd[dofs.steer] + rate);
+                -tau
+            }
+        };
+        self.drive_torque = match self.drive {
+            Some((c, omega)) => c * (omega - qd[dofs.rear_spin]),
+            None => 0.0,
+        };
+    }
+
+    /// Read the state; on a non-finite or diverged quantity, say which.
+    fn measure(&self) -> Result<EngineState, String> {
+        let scene = &self.scene;
+        let mb = measure::multibody(scene).ok_or("multibody missing")?;
+        if let Some(i) = mb
+            .generalized_velocity()
+            .iter()
+            .position(|x| !x.is_finite())
+        {
+            return Err(format!("generalised velocity {i}"));
+        }
+        let s = measure::body_states(scene).ok_or("multibody link missing")?;
+        let names = ["rear frame", "rear wheel", "front frame", "front wheel"];
+        for (i, b) in s.iter().enumerate() {
+            let finite = b.pose.translation.vector.iter().all(|x| x.is_finite())
+                && b.pose.rotation.coords.iter().all(|x| x.is_finite())
+                && b.v.iter().chain(b.w.iter()).all(|x| x.is_finite());
+            if !finite {
+                return Err(format!("{} pose or velocity", names[i]));
+            }
+            if b.v.norm() > DIVERGENCE_SPEED || b.w.norm() > DIVERGENCE_SPEED {
+                return Err(format!(
+                    "{} speed {:.3e} m/s, angular speed {:.3e} rad/s beyond {DIVERGENCE_SPEED:e}",
+                    names[i],
+                    b.v.norm(),
+                    b.w.norm()
+                ));
+            }
+        }
+        let m = &scene.model;
+        let p = measure::bicycle_pose(scene, &s);
+        let rates = measure::euler_rates(&p.rear_frame.rotation, &s[REAR_FRAME].w);
+        let hub_r = Point3::from(p.rear_frame.translation.vector);
+        let v_hub = s[REAR_FRAME].velocity_at(&hub_r);
+        let speed = measure::rear_contact_speed(
+            &p.rear_frame.rotation,
+            &v_hub,
+            &rates,
+            m.tyres[0].radius - m.tyres[0].crown,
+        );
+        let q_steer = mb
+            .link(scene.links[FRONT_FRAME])
+            .map(|l| l.joint.coords()[3]);
+        let q_steer = q_steer.ok_or("steer link missing")?;
+        let qd = mb.generalized_velocity();
+        let dt = self.settings.dt;
+        let tyre_info = |k: usize, wheel: usize, contact: &Point3<f64>| {
+            let axle = s[wheel].pose.rotation * Vector3::y();
+            let (right, fwd) = measure::wheel_ground_axes(&axle);
+            let slip = s[wheel].velocity_at(contact);
+            let f = measure::ground_force(scene, scene.tyres[k], dt);
+            (
+                [slip.dot(&right), slip.dot(&fwd)],
+                f.z,
+                [f.dot(&right), f.dot(&fwd)],
+            )
+        };
+        let (rear_slip, rear_n, rear_fr) = tyre_info(0, REAR_WHEEL, &p.rear_contact);
+        let (front_slip, front_n, front_fr) = tyre_info(1, FRONT_WHEEL, &p.front_contact);
+        let mut energy = 0.0;
+        let mut mass = 0.0;
+        let mut com = Vector3::zeros();
+        for (i, b) in s.iter().enumerate() {
+            let mi = &m.inertia[i];
+            let r = b.pose.rotation.to_rotation_matrix();
+            let i_world = r.matrix() * mi.inertia * r.matrix().transpose();
+            energy += 0.5 * mi.mass * b.v.norm_squared()
+                + 0.5 * b.w.dot(&(i_world * b.w))
+                + mi.mass * m.gravity * b.com.z;
+            mass += mi.mass;
+            com += b.com.coords * mi.mass;
+        }
+        com /= mass;
+        let state = EngineState {
+            time: self.time,
+            roll: rates.roll,
+            roll_rate: rates.roll_rate,
+            steer: -q_steer,
+            steer_rate: -qd[scene.dofs.steer],
+            yaw: rates.yaw,
+            yaw_rate: rates.yaw_rate,
+            pitch: rates.pitch,
+            speed,
+            rear_wheel_rate: qd[scene.dofs.rear_spin],
+            front_wheel_rate: qd[scene.dofs.front_spin],
+            rear_contact: p.rear_contact.coords.into(),
+            front_contact: p.front_contact.coords.into(),
+            rear_slip,
+            front_slip,
+            rear_normal_force: rear_n,
+            front_normal_force: front_n,
+            rear_friction: rear_fr,
+            front_friction: front_fr,
+            steer_torque: self.steer_torque,
+            drive_torque: self.drive_torque,
+            energy,
+            constraint_error: joint_error(scene, &s),
+            mass_centre: com.into(),
+        };
+        let fields = state_fields(&state);
+        if let Some((name, _)) = fields.iter().find(|(_, v)| !v.is_finite()) {
+            return Err((*name).to_string());
+        }
+        Ok(state)
+    }
+}
+
+/// Largest anchor mismatch of the three joints, m: each joint's anchor seen from both bodies,
+/// plus the steer axis direction mismatch times the wheelbase.
+fn joint_error(scene: &Scene, s: &[measure::BodyState; 4]) -> f64 {
+    let geo = &scene.model.geo;
+    let rear = measure::rear_frame_hub_pose(scene, &s[REAR_FRAME].pose);
+    let rear_axle = (rear.translation.vector - s[REAR_WHEEL].pose.translation.vector).norm();
+    let front_axle =
+        (s[FRONT_FRAME].pose.translation.vector - s[FRONT_WHEEL].pose.translation.vector).norm();
+    let a_rear = rear * Point3::from(geo.steer_axis_point);
+    let a_front = s[FRONT_FRAME].pose * Point3::from(geo.steer_axis_point - geo.front_hub);
+    let axis_rear = rear.rotation * geo.steer_axis;
+    let axis_front = s[FRONT_FRAME].pose.rotation * geo.steer_axis;
+    let steer = (a_rear - a_front).norm() + (axis_rear - axis_front).norm() * geo.front_hub.norm();
+    let axles = |a: &measure::BodyState, b: &measure::BodyState| {
+        ((a.pose.rotation * Vector3::y()) - (b.pose.rotation * Vector3::y())).norm()
+    };
+    let axle_dirs = (axles(&s[REAR_FRAME], &s[REAR_WHEEL]) * geo.rear_radius)
+        .max(axles(&s[FRONT_FRAME], &s[FRONT_WHEEL]) * geo.front_radius);
+    rear_axle.max(front_axle).max(steer).max(axle_dirs)
+}
+
+/// Every scalar of a state with its name, for finiteness checks and messages.
+fn state_fields(s: &EngineState) -> Vec<(&'static str, f64)> {
+    vec![
+        ("roll", s.roll),
+        ("roll_rate", s.roll_rate),
+        ("steer", s.steer),
+        ("steer_rate", s.steer_rate),
+        ("yaw", s.yaw),
+        ("yaw_rate", s.yaw_rate),
+        ("pitch", s.pitch),
+        ("speed", s.speed),
+        ("rear_wheel_rate", s.rear_wheel_rate),
+        ("front_wheel_rate", s.front_wheel_rate),
+        ("rear_contact.x", s.rear_contact[0]),
+        ("rear_contact.y", s.rear_contact[1]),
+        ("rear_contact.z", s.rear_contact[2]),
+        ("front_contact.x", s.front_contact[0]),
+        ("front_contact.y", s.front_contact[1]),
+        ("front_contact.z", s.front_contact[2]),
+        ("rear_slip.lateral", s.rear_slip[0]),
+        ("rear_slip.longitudinal", s.rear_slip[1]),
+        ("front_slip.lateral", s.front_slip[0]),
+        ("front_slip.longitudinal", s.front_slip[1]),
+        ("rear_normal_force", s.rear_normal_force),
+        ("front_normal_force", s.front_normal_force),
+        ("rear_friction.lateral", s.rear_friction[0]),
+        ("rear_friction.longitudinal", s.rear_friction[1]),
+        ("front_friction.lateral", s.front_friction[0]),
+        ("front_friction.longitudinal", s.front_friction[1]),
+        ("steer_torque", s.steer_torque),
+        ("drive_torque", s.drive_torque),
+        ("energy", s.energy),
+        ("constraint_error", s.constraint_error),
+    ]
+}
