@@ -1,8 +1,12 @@
-//! Validation of the rapier engine against independent references.
+//! Validation of the rapier engine (release mode) against independent references: an exact
+//! nonlinear pendulum integrated here with RK4, Meijaard et al. (2007) Table 2 eigenvalues,
+//! conservation of energy, and the inputs' own targets.
 
 use bikecheck::bicycle::presets;
 use bikecheck::engine::*;
+use nalgebra::{DMatrix, Matrix4};
 
+/// Run the benchmark bicycle for `t_end` s with a fixed steer input; every state, t = 0 first.
 fn run(init: InitialState, s: EngineSettings, t_end: f64, steer: SteerInput) -> Vec<EngineState> {
     let b = presets::benchmark();
     let mut e = Engine::new(&b, &s, &init).expect("engine");
@@ -16,19 +20,224 @@ fn run(init: InitialState, s: EngineSettings, t_end: f64, steer: SteerInput) -> 
     out
 }
 
+fn kick(speed: f64) -> InitialState {
+    InitialState { speed, roll_rate: 0.05, ..Default::default() }
+}
+
+/// Continuous-time eigenvalues (re, im) of the best linear map x_{k+1} = A x_k fitted by least
+/// squares to the sampled (roll, steer, roll rate, steer rate) history (dynamic mode
+/// decomposition): model-free, so it measures the engine's own modes.
+fn fitted_eigenvalues(h: &[EngineState], every: usize, dt: f64) -> Vec<(f64, f64)> {
+    let xs: Vec<[f64; 4]> =
+        h.iter().step_by(every).map(|s| [s.roll, s.steer, s.roll_rate, s.steer_rate]).collect();
+    let n = xs.len() - 1;
+    let x = DMatrix::from_fn(4, n, |i, j| xs[j][i]);
+    let y = DMatrix::from_fn(4, n, |i, j| xs[j + 1][i]);
+    let xxt = &x * x.transpose();
+    let a = (&y * x.transpose()) * xxt.try_inverse().expect("rank");
+    let a4 = Matrix4::from_fn(|i, j| a[(i, j)]);
+    let ts = dt * every as f64;
+    a4.complex_eigenvalues()
+        .iter()
+        .map(|mu| {
+            let l = mu.ln() / ts;
+            (l.re, l.im)
+        })
+        .collect()
+}
+
+/// The complex pair with positive imaginary part.
+fn weave(eigs: &[(f64, f64)]) -> (f64, f64) {
+    *eigs.iter().filter(|e| e.1 > 0.1).max_by(|a, b| a.1.total_cmp(&b.1)).expect("weave")
+}
+
 #[test]
-fn explore() {
-    let s = EngineSettings::default();
-    let init = InitialState {
-        speed: 5.0,
-        roll_rate: 0.05,
-        ..Default::default()
-    };
-    let t0 = std::time::Instant::now();
-    let h = run(init, s, 3.0, SteerInput::Free);
-    eprintln!("3 s in {:?}", t0.elapsed());
-    for st in h.iter().step_by(250) {
-        eprintln!("t {:.3} roll {:+.5} steer {:+.5} speed {:.5} yaw {:+.4} pitch {:+.2e} E {:.6} N {:.2}/{:.2} slip {:+.2e} {:+.2e} cerr {:.1e} rc {:?}",
-            st.time, st.roll, st.steer, st.speed, st.yaw, st.pitch, st.energy, st.rear_normal_force, st.front_normal_force, st.rear_slip[0], st.front_slip[0], st.constraint_error, st.rear_contact);
+fn tms_preset_is_unsupported_and_names_the_field() {
+    let r = Engine::new(&presets::tms(), &EngineSettings::default(), &InitialState::default());
+    match r {
+        Err(EngineError::Unsupported { field, value, why }) => {
+            eprintln!("tms: {field} = {value}: {why}");
+            assert_eq!(field, "rR");
+            assert_eq!(value, 0.0);
+        }
+        Err(e) => panic!("wrong error {e}"),
+        Ok(_) => panic!("TMS must be rejected"),
     }
+}
+
+#[test]
+fn standing_bicycle_falls_like_the_exact_pendulum() {
+    let b = presets::benchmark();
+    let mp = b.mass_properties();
+    let (j, mgh) = (mp.txx, mp.total_mass * b.gravity * mp.height());
+    let s = EngineSettings::default();
+    let phi0 = 5f64.to_radians();
+    let init = InitialState { roll: phi0, ..Default::default() };
+    let mut e = Engine::new(&b, &s, &init).expect("engine");
+    e.set_steer(SteerInput::Angle { angle: 0.0, rate: 0.0 });
+    // Reference: J phi'' = m g h sin(phi), RK4 at the engine's step.
+    let f = |x: [f64; 2]| [x[1], mgh / j * x[0].sin()];
+    let mut x = [phi0, 0.0];
+    let mut worst: f64 = 0.0;
+    while x[0] < 30f64.to_radians() {
+        let h = s.dt;
+        let k1 = f(x);
+        let k2 = f([x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]]);
+        let k3 = f([x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]]);
+        let k4 = f([x[0] + h * k3[0], x[1] + h * k3[1]]);
+        for i in 0..2 {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        e.step().expect("step");
+        let rel = (e.state().roll - x[0]).abs() / x[0];
+        worst = worst.max(rel);
+    }
+    eprintln!(
+        "pendulum: reached 30 deg at t = {:.3} s, max roll error {:.3} % (engine {:.5} vs {:.5} rad at the end)",
+        e.time(),
+        100.0 * worst,
+        e.state().roll,
+        x[0]
+    );
+    assert!(worst < 0.01);
+}
+
+#[test]
+fn weave_grows_at_3_m_s_with_the_linear_weave_eigenvalue() {
+    let s = EngineSettings::default();
+    let h = run(kick(3.0), s, 1.5, SteerInput::Free);
+    let eigs = fitted_eigenvalues(&h, 10, s.dt);
+    let (re, im) = weave(&eigs);
+    let (re0, im0) = (1.70675605663975, 2.31582447384325);
+    eprintln!(
+        "weave at 3 m/s: engine {re:.4} +- {im:.4} i vs Meijaard {re0:.4} +- {im0:.4} i (freq error {:.3} %, growth error {:.2} %); all fitted {eigs:.3?}; max |roll| {:.3}",
+        100.0 * (im - im0).abs() / im0,
+        100.0 * (re - re0).abs() / re0,
+        h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max)
+    );
+    assert!((im - im0).abs() / im0 < 0.01);
+    assert!(re > 0.0);
+}
+
+#[test]
+fn lean_decays_at_5_m_s_and_lateral_slip_is_small() {
+    let s = EngineSettings::default();
+    let h = run(kick(5.0), s, 6.0, SteerInput::Free);
+    let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
+    let (re, im) = weave(&eigs);
+    let peak_early = h[..1500].iter().map(|s| s.roll_rate.abs()).fold(0.0, f64::max);
+    let peak_late = h[4500..].iter().map(|s| s.roll_rate.abs()).fold(0.0, f64::max);
+    let rms = |f: &dyn Fn(&EngineState) -> f64| {
+        (h.iter().map(|s| f(s).powi(2)).sum::<f64>() / h.len() as f64).sqrt()
+    };
+    let slip_r = rms(&|s| s.rear_slip[0]);
+    let slip_f = rms(&|s| s.front_slip[0]);
+    eprintln!(
+        "5 m/s: weave {re:.4} +- {im:.4} i (Meijaard -0.7753 +- 4.4649 i); roll-rate peak {peak_early:.4} -> {peak_late:.5} rad/s; lateral slip RMS rear {:.4} front {:.4} mm/s; all fitted {eigs:.3?}",
+        1e3 * slip_r,
+        1e3 * slip_f
+    );
+    assert!(re < 0.0);
+    assert!(peak_late < 0.2 * peak_early);
+    assert!(slip_r < 1e-3 && slip_f < 1e-3);
+}
+
+#[test]
+fn capsize_grows_slowly_at_7_m_s() {
+    let s = EngineSettings::default();
+    let h = run(kick(7.0), s, 8.0, SteerInput::Free);
+    // After the weave (-2.14 1/s) has died out the roll is the capsize mode: fit its rate.
+    let (t1, t2) = (4.0, 8.0);
+    let at = |t: f64| h[(t / s.dt).round() as usize].roll;
+    let rate = (at(t2) / at(t1)).abs().ln() / (t2 - t1);
+    eprintln!(
+        "capsize at 7 m/s: roll {:.5} -> {:.5} rad, rate {rate:.4} 1/s (Meijaard +0.10268)",
+        at(t1),
+        at(t2)
+    );
+    assert!(rate > 0.0 && at(t1).signum() == at(t2).signum());
+    assert!((rate - 0.10268170574766).abs() < 0.02);
+}
+
+#[test]
+fn upright_without_kick_stays_upright_for_10_s() {
+    let s = EngineSettings::default();
+    let h = run(InitialState { speed: 5.0, ..Default::default() }, s, 10.0, SteerInput::Free);
+    let max_roll = h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max);
+    eprintln!("upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad");
+    assert!(max_roll < 1e-6);
+}
+
+#[test]
+fn free_rolling_conserves_energy() {
+    let s = EngineSettings::default();
+    let h = run(kick(5.0), s, 10.5, SteerInput::Free);
+    // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm):
+    // measure the drift after it.
+    let e0 = h[500].energy;
+    let drift = h[500..].iter().map(|s| (s.energy - e0).abs()).fold(0.0, f64::max);
+    let per_minute = drift / e0 * 6.0;
+    eprintln!(
+        "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 10 s {drift:.3e} J = {per_minute:.2e} relative per minute (scaled x6)",
+        h[0].energy
+    );
+    assert!(per_minute < 1e-5);
+}
+
+#[test]
+fn prescribed_steer_and_constant_wheel_speed_are_held() {
+    let s = EngineSettings { drive: Drive::ConstantRearWheelSpeed, ..Default::default() };
+    let b = presets::benchmark();
+    let init = InitialState { speed: 5.0, ..Default::default() };
+    let mut e = Engine::new(&b, &s, &init).expect("engine");
+    let omega0 = 5.0 / b.rear_wheel.radius;
+    let w = 2.0 * std::f64::consts::PI;
+    let (mut err2, mut sig2, mut worst_speed) = (0.0, 0.0, 0.0f64);
+    let n = 2000;
+    for _ in 0..n {
+        let t = e.time() + s.dt;
+        let angle = 0.05 * (w * t).sin();
+        e.set_steer(SteerInput::Angle { angle, rate: 0.05 * w * (w * t).cos() });
+        e.step().expect("step");
+        let st = e.state();
+        err2 += (st.steer - angle).powi(2);
+        sig2 += angle.powi(2);
+        worst_speed = worst_speed.max((st.rear_wheel_rate - omega0).abs() / omega0);
+    }
+    let rel = (err2 / sig2).sqrt();
+    eprintln!(
+        "steer tracking RMS error {:.4} % of the signal; rear wheel rate error max {:.2e} %; final steer torque {:.3} N m, drive torque {:.3} N m, roll {:.3} rad",
+        100.0 * rel,
+        100.0 * worst_speed,
+        e.state().steer_torque,
+        e.state().drive_torque,
+        e.state().roll
+    );
+    assert!(rel < 1e-3);
+    assert!(worst_speed < 1e-4);
+}
+
+#[test]
+fn absurd_steer_torque_stops_with_a_non_finite_error() {
+    let b = presets::benchmark();
+    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    e.set_steer(SteerInput::Torque(1e12));
+    let mut result = Ok(());
+    for _ in 0..10_000 {
+        result = e.step();
+        if result.is_err() {
+            break;
+        }
+    }
+    match result {
+        Err(EngineError::NonFinite { time, state }) => {
+            eprintln!("absurd torque: stopped at t = {time} s: {}", &state[..state.len().min(200)]);
+            assert!(e.step().is_err(), "stays stopped");
+        }
+        other => panic!("expected NonFinite, got {other:?}"),
+    }
+    // A non-finite input is caught too.
+    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    e.set_steer(SteerInput::Torque(f64::NAN));
+    assert!(matches!(e.step(), Err(EngineError::NonFinite { .. })));
 }
