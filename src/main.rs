@@ -1,1 +1,243 @@
-fn main() {}
+//! `bikecheck`: the command-line layer. Parsing and printing only; the work is in the library.
+
+use anyhow::{bail, Context, Result};
+use bikecheck::analytic::whipple::EigenReport;
+use bikecheck::bicycle::{params_file, presets};
+use bikecheck::record::{self, RecordSettings, Sink};
+use bikecheck::run::{self, RunOptions};
+use bikecheck::scene::{self, LoadedScene};
+use bikecheck::{plot, report};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+const LONG_ABOUT: &str = "\
+bikecheck cross-checks analytic bicycle-balance models (Huang's Newton-Euler model, Astrom's
+second-order roll model, the Meijaard 2007 linear Whipple benchmark) against a rapier3d
+multibody bicycle rolling on the ground through real contact, from one scene file, and records
+everything as a Rerun trace.
+
+With no subcommand it runs the embedded default scene (huang_balance) and writes
+bikecheck-huang_balance.rrd in the current folder.
+
+Conventions: SI units, angles in radians, world frame x forward / y left / z up. Signs are the
+benchmark's: roll > 0 leans right, steer > 0 steers right, yaw > 0 turns right.";
+
+#[derive(Parser)]
+#[command(name = "bikecheck", version, about = "Cross-check analytic bicycle models against a rigid-body engine", long_about = LONG_ABOUT)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene: engine and analytic models side by side, report, CSV/JSON, Rerun trace.
+    Run(RunArgs),
+    /// Eigenvalues of the linear Whipple model against speed, weave and capsize speeds.
+    Eigen {
+        /// Preset name (benchmark, huang, tms) or a BicycleParameters *Benchmark.txt file.
+        #[arg(long, default_value = "benchmark")]
+        bicycle: String,
+        /// Speeds START:STOP:STEP in m/s (inclusive).
+        #[arg(long, default_value = "0:10:0.01")]
+        speeds: String,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Write a root-locus PNG (real and imaginary parts against speed).
+        #[arg(long, value_name = "FILE.png")]
+        plot: Option<PathBuf>,
+    },
+    /// The bicycle's 25 parameters and every derived quantity (each model's reduction).
+    Bicycle {
+        /// Preset name (benchmark, huang, tms) or a BicycleParameters *Benchmark.txt file.
+        #[arg(long, default_value = "benchmark")]
+        bicycle: String,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the embedded scenes with a one-line description each.
+    Scenes,
+}
+
+#[derive(clap::Args, Default)]
+struct RunArgs {
+    /// Scene file (TOML), or the name of an embedded scene (see `bikecheck scenes`).
+    /// Default: the embedded huang_balance.
+    scene: Option<String>,
+    /// Rerun recording to write (default: bikecheck-<scene>.rrd in the current folder).
+    #[arg(long, value_name = "FILE")]
+    rrd: Option<PathBuf>,
+    /// Do not write a recording.
+    #[arg(long, conflicts_with_all = ["rrd", "spawn", "connect"])]
+    no_rrd: bool,
+    /// Write the time series as CSV (one row per logged sample).
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Write the summary as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Open the Rerun viewer (needs `rerun` on PATH) and send the recording to it.
+    #[arg(long, conflicts_with = "connect")]
+    spawn: bool,
+    /// Stream the recording to a running viewer (default rerun's localhost address).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "")]
+    connect: Option<String>,
+    /// Override the scene's duration, s.
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Override the scene's time step, s.
+    #[arg(long, value_name = "S")]
+    dt: Option<f64>,
+    /// Run the analytic models only (no engine), each in closed loop.
+    #[arg(long)]
+    analytic_only: bool,
+}
+
+fn parse_speeds(s: &str) -> Result<Vec<f64>> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let bad = || anyhow::anyhow!("--speeds '{s}': expected START:STOP:STEP in m/s with STEP > 0, e.g. 0:10:0.01");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let nums: Vec<f64> = parts.iter().map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let (a, b, h) = (nums[0], nums[1], nums[2]);
+    if !(a.is_finite() && b.is_finite() && h.is_finite() && h > 0.0 && b >= a) {
+        return Err(bad());
+    }
+    let n = ((b - a) / h + 1e-9).floor() as usize + 1;
+    if n > 10_000_000 {
+        bail!("--speeds '{s}': {n} speeds is too many (at most 1e7)");
+    }
+    Ok((0..n).map(|k| a + k as f64 * h).collect())
+}
+
+fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>) -> Result<()> {
+    let b = params_file::resolve(bicycle)?;
+    let speeds = parse_speeds(speeds)?;
+    if let Some(p) = &plot_path {
+        report::check_writable(p).with_context(|| format!("--plot {}: cannot write there", p.display()))?;
+    }
+    let rep = EigenReport::new(&b, &speeds)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rep)?);
+    } else {
+        print!("{}", rep.to_table());
+    }
+    if let Some(p) = plot_path {
+        plot::root_locus(&rep, &p, None)?;
+        eprintln!("wrote root locus {}", p.display());
+    }
+    Ok(())
+}
+
+fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
+    let b = params_file::resolve(bicycle)?;
+    b.validate()?;
+    let reductions = run::reductions_text(&b, Default::default())?;
+    if json {
+        let mp = b.mass_properties();
+        let huang = |r| bikecheck::analytic::huang::HuangParameters::from_bicycle(&b, r).ok();
+        let v = serde_json::json!({
+            "bicycle": b,
+            "mass_properties": mp,
+            "huang": {
+                "contact_line": huang(bikecheck::analytic::huang::InertiaReading::ContactLine),
+                "as_published": huang(bikecheck::analytic::huang::InertiaReading::AsPublished),
+            },
+            "astrom": bikecheck::analytic::astrom::AstromParameters::from_bicycle(&b).ok(),
+            "whipple": bikecheck::analytic::whipple::WhippleModel::from_bicycle(&b).ok(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!("{b}");
+        if let Some(d) = presets::describe(&b.name) {
+            println!("  ({d})");
+        }
+        print!("{reductions}");
+    }
+    Ok(())
+}
+
+fn cmd_scenes() -> Result<()> {
+    for (name, _) in scene::EMBEDDED {
+        let s = LoadedScene::embedded(name).expect("embedded")?;
+        println!("{name:<24} {}", s.scene.description);
+    }
+    Ok(())
+}
+
+fn cmd_run(args: RunArgs) -> Result<i32> {
+    let spec = args.scene.clone().unwrap_or_else(|| scene::EMBEDDED[0].0.to_string());
+    let loaded = LoadedScene::load(&spec)?;
+    let sink = if args.no_rrd {
+        None
+    } else if args.spawn {
+        Some(Sink::Spawn)
+    } else if let Some(addr) = &args.connect {
+        Some(Sink::Connect(addr.clone()))
+    } else {
+        Some(Sink::File(args.rrd.clone().unwrap_or_else(|| PathBuf::from(format!("bikecheck-{}.rrd", loaded.scene.name)))))
+    };
+    // Fail before the run on any unwritable output.
+    if let Some(Sink::File(p)) = &sink {
+        record::check_output_path(p)?;
+    }
+    for p in [&args.csv, &args.json].into_iter().flatten() {
+        report::check_writable(p).with_context(|| format!("{}: cannot write there", p.display()))?;
+    }
+    let opts = RunOptions { duration: args.duration, dt: args.dt, analytic_only: args.analytic_only, progress: true };
+    let out = run::run(&loaded, &opts)?;
+    print!("{}", report::summary_table(&out));
+    let mut wrote = Vec::new();
+    if let Some(p) = &args.json {
+        report::write_atomic(p, serde_json::to_string_pretty(&report::to_json(&out))?.as_bytes())?;
+        wrote.push(format!("summary JSON    {}", p.display()));
+    }
+    if let Some(p) = &args.csv {
+        report::write_atomic(p, &report::to_csv(&out)?)?;
+        wrote.push(format!("time series CSV {}", p.display()));
+    }
+    if let Some(sink) = sink {
+        let trace = report::to_trace(&out);
+        let summary = record::record(&trace, &RecordSettings::new(sink.clone()))?;
+        match sink {
+            Sink::File(p) => wrote.push(format!(
+                "Rerun recording {} ({} bytes): open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.*` or `cargo install rerun-cli --version 0.36.*`)",
+                p.display(),
+                summary.file_bytes.unwrap_or(0),
+                p.display()
+            )),
+            Sink::Spawn => wrote.push("recording sent to a spawned Rerun viewer".into()),
+            Sink::Connect(a) => wrote.push(format!("recording streamed to {}", record::connect_url(&a))),
+        }
+    }
+    for w in wrote {
+        println!("wrote {w}");
+    }
+    if let Some(e) = out.engine.as_ref().and_then(|e| e.error.clone()) {
+        eprintln!("error: {e}");
+        return Ok(1);
+    }
+    Ok(0)
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => cmd_run(RunArgs::default()),
+        Some(Command::Run(a)) => cmd_run(a),
+        Some(Command::Eigen { bicycle, speeds, json, plot }) => cmd_eigen(&bicycle, &speeds, json, plot).map(|_| 0),
+        Some(Command::Bicycle { bicycle, json }) => cmd_bicycle(&bicycle, json).map(|_| 0),
+        Some(Command::Scenes) => cmd_scenes().map(|_| 0),
+    };
+    // Every stream and file is closed by now (dropped inside the commands): exiting is safe.
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}
