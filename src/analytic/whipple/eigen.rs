@@ -350,66 +350,100 @@ pub fn quartic_roots(a: &[f64; 5]) -> [Complex; 4] {
     } else {
         0.0
     };
-    let ys: [Complex; 4] = if m > 0.0 {
+    let mut roots = if m > 0.0 {
         let s = (2.0 * m).sqrt();
         let h = 0.5 * q / s;
-        let [y0, y1] = monic_quadratic(-s, 0.5 * p + m + h);
-        let [y2, y3] = monic_quadratic(s, 0.5 * p + m - h);
-        [y0, y1, y2, y3]
+        let first = polish_pair(a, shift, monic_quadratic(-s, 0.5 * p + m + h));
+        let second = polish_pair(a, shift, monic_quadratic(s, 0.5 * p + m - h));
+        [first[0], first[1], second[0], second[1]]
     } else {
-        // Biquadratic y^4 + p y^2 + r = 0: y^2 = z.
+        // Biquadratic y^4 + p y^2 + r = 0: y^2 = z (speed 0 only, so the slower generic path).
         let [z0, z1] = monic_quadratic(p, r);
         let [y0, y1] = csqrt_pm(z0);
         let [y2, y3] = csqrt_pm(z1);
-        [y0, y1, y2, y3]
+        let mut roots = [y0, y1, y2, y3].map(|y| Complex::new(y.re + shift, y.im));
+        for z in roots.iter_mut() {
+            *z = if z.im == 0.0 {
+                Complex::new(newton_real(a, z.re), 0.0)
+            } else {
+                newton_complex(a, *z)
+            };
+        }
+        canonical(roots)
     };
-    let mut roots = ys.map(|y| Complex::new(y.re + shift, y.im));
-    polish(a, &mut roots);
-    let mut roots = canonical(roots);
     sort_eigenvalues(&mut roots);
     roots
+}
+
+/// Shift the two roots `y` of one quadratic factor of the depressed quartic back
+/// (`s = y + shift`) and polish them on the quartic `a`: real roots each by real Newton
+/// steps; a conjugate pair by complex Newton steps on the upper root, the lower one set to
+/// its exact conjugate.
+fn polish_pair(a: &[f64; 5], shift: f64, y: [Complex; 2]) -> [Complex; 2] {
+    if y[0].im == 0.0 {
+        [
+            Complex::new(newton_real(a, y[0].re + shift), 0.0),
+            Complex::new(newton_real(a, y[1].re + shift), 0.0),
+        ]
+    } else {
+        let up = newton_complex(a, Complex::new(y[1].re + shift, y[1].im.abs()));
+        [Complex::new(up.re, -up.im), up]
+    }
+}
+
+/// Up to three Newton steps on the real quartic `a` from the real `x`, returning the iterate
+/// with the smallest |P| (so a step that makes things worse is never kept).
+fn newton_real(a: &[f64; 5], mut x: f64) -> f64 {
+    let (mut f, mut df) = horner_real(a, x);
+    let (mut best, mut best_f) = (x, f.abs());
+    for _ in 0..3 {
+        let step = f / df;
+        if f == 0.0 || !step.is_finite() {
+            break;
+        }
+        x -= step;
+        (f, df) = horner_real(a, x);
+        if f.abs() < best_f {
+            (best, best_f) = (x, f.abs());
+        } else {
+            break;
+        }
+        if step.abs() <= 1e-15 * x.abs() {
+            break;
+        }
+    }
+    best
+}
+
+/// Up to three Newton steps on the real quartic `a` from the complex `z`, returning the
+/// iterate with the smallest |P|.
+fn newton_complex(a: &[f64; 5], z: Complex) -> Complex {
+    let mut x = C64::new(z.re, z.im);
+    let (mut f, mut df) = horner_complex(a, x);
+    let (mut best, mut best_f) = (x, f.norm_sqr());
+    for _ in 0..3 {
+        let step = f / df;
+        if best_f == 0.0 || !(step.re.is_finite() && step.im.is_finite()) {
+            break;
+        }
+        x -= step;
+        (f, df) = horner_complex(a, x);
+        if f.norm_sqr() < best_f {
+            (best, best_f) = (x, f.norm_sqr());
+        } else {
+            break;
+        }
+        if step.norm_sqr() <= 1e-30 * x.norm_sqr() {
+            break;
+        }
+    }
+    Complex::new(best.re, best.im)
 }
 
 /// `+-sqrt(z)` for a complex `z`.
 fn csqrt_pm(z: Complex) -> [Complex; 2] {
     let w = C64::new(z.re, z.im).sqrt();
     [Complex::new(w.re, w.im), Complex::new(-w.re, -w.im)]
-}
-
-/// Newton polishing of each root of the quartic `a` in place (up to three steps, keeping a
-/// step only if it lowers |P|).
-fn polish(a: &[f64; 5], roots: &mut [Complex; 4]) {
-    for z in roots.iter_mut() {
-        if z.im == 0.0 {
-            let mut x = z.re;
-            let mut fx = horner_real(a, x).0;
-            for _ in 0..3 {
-                let (_, dfx) = horner_real(a, x);
-                let xn = x - fx / dfx;
-                let fxn = horner_real(a, xn).0;
-                if !(fxn.abs() < fx.abs()) {
-                    break;
-                }
-                x = xn;
-                fx = fxn;
-            }
-            z.re = x;
-        } else {
-            let mut x = C64::new(z.re, z.im);
-            let mut fx = horner_complex(a, x).0;
-            for _ in 0..3 {
-                let (_, dfx) = horner_complex(a, x);
-                let xn = x - fx / dfx;
-                let fxn = horner_complex(a, xn).0;
-                if !(fxn.norm_sqr() < fx.norm_sqr()) {
-                    break;
-                }
-                x = xn;
-                fx = fxn;
-            }
-            *z = Complex::new(x.re, x.im);
-        }
-    }
 }
 
 /// `(P(x), P'(x))` of the real quartic `a` at real `x`.
@@ -481,7 +515,17 @@ pub fn canonical(mut z: [Complex; 4]) -> [Complex; 4] {
 /// go last and the order is total). A conjugate pair therefore appears as `(re - i w,
 /// re + i w)`.
 pub fn sort_eigenvalues(z: &mut [Complex]) {
-    z.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+    // Insertion sort: stable, allocation-free and fastest for four entries.
+    let before = |x: &Complex, y: &Complex| {
+        x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)) == std::cmp::Ordering::Less
+    };
+    for i in 1..z.len() {
+        let mut j = i;
+        while j > 0 && before(&z[j], &z[j - 1]) {
+            z.swap(j, j - 1);
+            j -= 1;
+        }
+    }
 }
 
 #[cfg(test)]
