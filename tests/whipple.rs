@@ -641,3 +641,46 @@ fn root_locus_png_is_written() {
     };
     assert!(root_locus(&empty, &dir.path().join("empty.png"), None).is_err());
 }
+
+#[test]
+fn benchmark_bifurcation_double_root_equals_table_2a() {
+    // v_d: two positive real roots merge into the weave pair, a double root s_d of the
+    // characteristic polynomial: p(s_d; v_d) = dp/ds(s_d; v_d) = 0. Solved by Newton in
+    // (s, v) on the closed-form coefficients (Jacobian in v by central differences), from a
+    // start read off the root locus.
+    let data = load("meijaard2007.json");
+    let speeds = &data["published"]["table2a_speeds"]["values"];
+    let model = benchmark();
+    let p = |s: f64, v: f64| {
+        let a = model.char_poly(v).a;
+        let f = (((a[4] * s + a[3]) * s + a[2]) * s + a[1]) * s + a[0];
+        let df = ((4.0 * a[4] * s + 3.0 * a[3]) * s + 2.0 * a[2]) * s + a[1];
+        let ddf = (12.0 * a[4] * s + 6.0 * a[3]) * s + 2.0 * a[2];
+        (f, df, ddf)
+    };
+    let (mut s, mut v) = (3.8, 0.7);
+    for _ in 0..50 {
+        let (f, df, ddf) = p(s, v);
+        let h = 1e-6;
+        let (fp, dfp, _) = p(s, v + h);
+        let (fm, dfm, _) = p(s, v - h);
+        let (f_v, df_v) = ((fp - fm) / (2.0 * h), (dfp - dfm) / (2.0 * h));
+        // [[df, f_v], [ddf, df_v]] [ds, dv] = -[f, df]
+        let det = df * df_v - f_v * ddf;
+        let ds = -(f * df_v - f_v * df) / det;
+        let dv = -(df * df - f * ddf) / det;
+        s += ds;
+        v += dv;
+        if ds.abs() < 1e-16 && dv.abs() < 1e-16 {
+            break;
+        }
+    }
+    let ev = num(&speeds["bifurcation_speed"]["value"]);
+    let es = num(&speeds["double_root_at_bifurcation"]["value"]);
+    eprintln!(
+        "bifurcation: v_d = {v:.15} (error {:e}), double root {s:.15} (error {:e})",
+        (v - ev).abs(),
+        (s - es).abs()
+    );
+    assert!((v - ev).abs() < 1e-12 && (s - es).abs() < 1e-12);
+}

@@ -137,8 +137,10 @@ impl WhippleModel {
     /// benchmark or the two-mass skate). `None` if there is no such crossing.
     ///
     /// Method: sign changes of `H3` (see [`CharPoly::hurwitz_h3`]) on a grid of step
-    /// [`WEAVE_SCAN_STEP`], each bracket refined by bisection to the last representable bit
-    /// (about 1e-15 m/s); crossings closer together than the grid step can be missed.
+    /// [`WEAVE_SCAN_STEP`], each bracket refined by bisection until the interval cannot
+    /// shrink; the rounding of `H3` limits the accuracy to about 1e-14 m/s (benchmark:
+    /// 1.1e-14 from the published 4.29238253634111). Crossings closer together than the grid
+    /// step can be missed.
     pub fn weave_speed(&self) -> Option<f64> {
         let h3 = |v: f64| self.char_poly(v).hurwitz_h3();
         let n = (WEAVE_SCAN_MAX / WEAVE_SCAN_STEP).round() as usize;
@@ -165,7 +167,7 @@ impl WhippleModel {
         let root = bisect(h3, lo, hi, h_lo, h_hi)?;
         let p = self.char_poly(root);
         let omega2 = p.a[1] / p.a[3];
-        if !(omega2 > 0.0) {
+        if omega2.is_nan() || omega2 <= 0.0 {
             return None; // a pair of real roots +-r, not a Hopf point
         }
         let d = 1e-6 * root.max(1.0);

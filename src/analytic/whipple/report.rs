@@ -109,13 +109,8 @@ impl EigenReport {
         }
         let _ = writeln!(
             s,
-            "{:>9}  {:^24}{:^24}{:^24}{:^24} {}",
-            "v [m/s]",
-            "eigenvalue 1 [1/s]",
-            "eigenvalue 2",
-            "eigenvalue 3",
-            "eigenvalue 4",
-            "stable"
+            "{:>9}  {:<24}{:<24}{:<24}{:<24} stable",
+            "v [m/s]", "  eigenvalue 1 [1/s]", "  eigenvalue 2", "  eigenvalue 3", "  eigenvalue 4",
         );
         for row in &self.speeds {
             let _ = write!(s, "{:>9.4}  ", row.speed);
