@@ -310,6 +310,10 @@ fn perturbed(f: &[f64]) -> Bicycle {
     b
 }
 
+/// Largest fast-vs-nalgebra distance seen by the proptest (f64 bits; non-negative floats
+/// order like their bits).
+static PROP_MAX: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
     #[test]
@@ -330,6 +334,13 @@ proptest! {
         let scale = 1.0 + slow.iter().map(|z| z.abs()).fold(0.0, f64::max);
         let tol = if min_sep > 1e-3 * scale { 1e-9 } else { 1e-6 };
         let d = set_distance(&fast, &slow);
+        if tol == 1e-9 {
+            // Report the running maximum (well-separated roots), printed when it grows.
+            let prev = PROP_MAX.fetch_max(d.to_bits(), std::sync::atomic::Ordering::Relaxed);
+            if d.to_bits() > prev {
+                eprintln!("proptest fast vs nalgebra: running max relative distance {d:e}");
+            }
+        }
         prop_assert!(d < tol, "v = {v}: fast {fast:?} nalgebra {slow:?}: {d:e}");
         // Both are canonical: sorted, exact conjugate pairs.
         prop_assert_eq!(canonical(fast), fast);
