@@ -4,7 +4,7 @@
 //! [`engine`]) -> time series -> [`compare`] -> report and trace ([`record`]).
 #![warn(missing_docs)]
 
-pub mod analytic;
 pub mod bicycle;
-pub mod plot;
 pub mod trace;
+pub mod analytic;
+pub mod plot;
