@@ -310,6 +310,10 @@ fn perturbed(f: &[f64]) -> Bicycle {
     b
 }
 
+/// Largest fast-vs-nalgebra distance seen by the proptest (f64 bits; non-negative floats
+/// order like their bits).
+static PROP_MAX: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
     #[test]
@@ -330,6 +334,13 @@ proptest! {
         let scale = 1.0 + slow.iter().map(|z| z.abs()).fold(0.0, f64::max);
         let tol = if min_sep > 1e-3 * scale { 1e-9 } else { 1e-6 };
         let d = set_distance(&fast, &slow);
+        if tol == 1e-9 {
+            // Report the running maximum (well-separated roots), printed when it grows.
+            let prev = PROP_MAX.fetch_max(d.to_bits(), std::sync::atomic::Ordering::Relaxed);
+            if d.to_bits() > prev {
+                eprintln!("proptest fast vs nalgebra: running max relative distance {d:e}");
+            }
+        }
         prop_assert!(d < tol, "v = {v}: fast {fast:?} nalgebra {slow:?}: {d:e}");
         // Both are canonical: sorted, exact conjugate pairs.
         prop_assert_eq!(canonical(fast), fast);
@@ -640,4 +651,47 @@ fn root_locus_png_is_written() {
         ..report
     };
     assert!(root_locus(&empty, &dir.path().join("empty.png"), None).is_err());
+}
+
+#[test]
+fn benchmark_bifurcation_double_root_equals_table_2a() {
+    // v_d: two positive real roots merge into the weave pair, a double root s_d of the
+    // characteristic polynomial: p(s_d; v_d) = dp/ds(s_d; v_d) = 0. Solved by Newton in
+    // (s, v) on the closed-form coefficients (Jacobian in v by central differences), from a
+    // start read off the root locus.
+    let data = load("meijaard2007.json");
+    let speeds = &data["published"]["table2a_speeds"]["values"];
+    let model = benchmark();
+    let p = |s: f64, v: f64| {
+        let a = model.char_poly(v).a;
+        let f = (((a[4] * s + a[3]) * s + a[2]) * s + a[1]) * s + a[0];
+        let df = ((4.0 * a[4] * s + 3.0 * a[3]) * s + 2.0 * a[2]) * s + a[1];
+        let ddf = (12.0 * a[4] * s + 6.0 * a[3]) * s + 2.0 * a[2];
+        (f, df, ddf)
+    };
+    let (mut s, mut v) = (3.8, 0.7);
+    for _ in 0..50 {
+        let (f, df, ddf) = p(s, v);
+        let h = 1e-6;
+        let (fp, dfp, _) = p(s, v + h);
+        let (fm, dfm, _) = p(s, v - h);
+        let (f_v, df_v) = ((fp - fm) / (2.0 * h), (dfp - dfm) / (2.0 * h));
+        // [[df, f_v], [ddf, df_v]] [ds, dv] = -[f, df]
+        let det = df * df_v - f_v * ddf;
+        let ds = -(f * df_v - f_v * df) / det;
+        let dv = -(df * df - f * ddf) / det;
+        s += ds;
+        v += dv;
+        if ds.abs() < 1e-16 && dv.abs() < 1e-16 {
+            break;
+        }
+    }
+    let ev = num(&speeds["bifurcation_speed"]["value"]);
+    let es = num(&speeds["double_root_at_bifurcation"]["value"]);
+    eprintln!(
+        "bifurcation: v_d = {v:.15} (error {:e}), double root {s:.15} (error {:e})",
+        (v - ev).abs(),
+        (s - es).abs()
+    );
+    assert!((v - ev).abs() < 1e-12 && (s - es).abs() < 1e-12);
 }
