@@ -130,8 +130,16 @@ pub fn summary_table(out: &RunOutput) -> String {
     ));
     for m in &out.models {
         if m.metrics.is_empty() {
-            let last = m.trajectory.roll.last().copied().unwrap_or(f64::NAN);
-            s.push_str(&format!("{:<20} {:<12} final roll {last:.6} rad ({})\n", m.name, m.drive.name(), m.note));
+            let t = &m.trajectory;
+            let last = t.roll.last().copied().unwrap_or(f64::NAN);
+            let peak = t.roll.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+            let yaw = t.yaw.last().copied().unwrap_or(f64::NAN);
+            s.push_str(&format!(
+                "{:<20} {:<12} max |roll| {peak:.6} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
+                m.name,
+                m.drive.name(),
+                m.note
+            ));
         }
         for (state, x) in &m.metrics {
             s.push_str(&format!(
