@@ -21,15 +21,22 @@ fn run(init: InitialState, s: EngineSettings, t_end: f64, steer: SteerInput) -> 
 }
 
 fn kick(speed: f64) -> InitialState {
-    InitialState { speed, roll_rate: 0.05, ..Default::default() }
+    InitialState {
+        speed,
+        roll_rate: 0.05,
+        ..Default::default()
+    }
 }
 
 /// Continuous-time eigenvalues (re, im) of the best linear map x_{k+1} = A x_k fitted by least
 /// squares to the sampled (roll, steer, roll rate, steer rate) history (dynamic mode
 /// decomposition): model-free, so it measures the engine's own modes.
 fn fitted_eigenvalues(h: &[EngineState], every: usize, dt: f64) -> Vec<(f64, f64)> {
-    let xs: Vec<[f64; 4]> =
-        h.iter().step_by(every).map(|s| [s.roll, s.steer, s.roll_rate, s.steer_rate]).collect();
+    let xs: Vec<[f64; 4]> = h
+        .iter()
+        .step_by(every)
+        .map(|s| [s.roll, s.steer, s.roll_rate, s.steer_rate])
+        .collect();
     let n = xs.len() - 1;
     let x = DMatrix::from_fn(4, n, |i, j| xs[j][i]);
     let y = DMatrix::from_fn(4, n, |i, j| xs[j + 1][i]);
@@ -48,12 +55,20 @@ fn fitted_eigenvalues(h: &[EngineState], every: usize, dt: f64) -> Vec<(f64, f64
 
 /// The complex pair with positive imaginary part.
 fn weave(eigs: &[(f64, f64)]) -> (f64, f64) {
-    *eigs.iter().filter(|e| e.1 > 0.1).max_by(|a, b| a.1.total_cmp(&b.1)).expect("weave")
+    *eigs
+        .iter()
+        .filter(|e| e.1 > 0.1)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("weave")
 }
 
 #[test]
 fn tms_preset_is_unsupported_and_names_the_field() {
-    let r = Engine::new(&presets::tms(), &EngineSettings::default(), &InitialState::default());
+    let r = Engine::new(
+        &presets::tms(),
+        &EngineSettings::default(),
+        &InitialState::default(),
+    );
     match r {
         Err(EngineError::Unsupported { field, value, why }) => {
             eprintln!("tms: {field} = {value}: {why}");
@@ -72,9 +87,15 @@ fn standing_bicycle_falls_like_the_exact_pendulum() {
     let (j, mgh) = (mp.txx, mp.total_mass * b.gravity * mp.height());
     let s = EngineSettings::default();
     let phi0 = 5f64.to_radians();
-    let init = InitialState { roll: phi0, ..Default::default() };
+    let init = InitialState {
+        roll: phi0,
+        ..Default::default()
+    };
     let mut e = Engine::new(&b, &s, &init).expect("engine");
-    e.set_steer(SteerInput::Angle { angle: 0.0, rate: 0.0 });
+    e.set_steer(SteerInput::Angle {
+        angle: 0.0,
+        rate: 0.0,
+    });
     // Reference: J phi'' = m g h sin(phi), RK4 at the engine's step.
     let f = |x: [f64; 2]| [x[1], mgh / j * x[0].sin()];
     let mut x = [phi0, 0.0];
@@ -125,8 +146,14 @@ fn lean_decays_at_5_m_s_and_lateral_slip_is_small() {
     let h = run(kick(5.0), s, 6.0, SteerInput::Free);
     let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
     let (re, im) = weave(&eigs);
-    let peak_early = h[..1500].iter().map(|s| s.roll_rate.abs()).fold(0.0, f64::max);
-    let peak_late = h[4500..].iter().map(|s| s.roll_rate.abs()).fold(0.0, f64::max);
+    let peak_early = h[..1500]
+        .iter()
+        .map(|s| s.roll_rate.abs())
+        .fold(0.0, f64::max);
+    let peak_late = h[4500..]
+        .iter()
+        .map(|s| s.roll_rate.abs())
+        .fold(0.0, f64::max);
     let rms = |f: &dyn Fn(&EngineState) -> f64| {
         (h.iter().map(|s| f(s).powi(2)).sum::<f64>() / h.len() as f64).sqrt()
     };
@@ -162,7 +189,15 @@ fn capsize_grows_slowly_at_7_m_s() {
 #[test]
 fn upright_without_kick_stays_upright_for_10_s() {
     let s = EngineSettings::default();
-    let h = run(InitialState { speed: 5.0, ..Default::default() }, s, 10.0, SteerInput::Free);
+    let h = run(
+        InitialState {
+            speed: 5.0,
+            ..Default::default()
+        },
+        s,
+        10.0,
+        SteerInput::Free,
+    );
     let max_roll = h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max);
     eprintln!("upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad");
     assert!(max_roll < 1e-6);
@@ -175,7 +210,10 @@ fn free_rolling_conserves_energy() {
     // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm):
     // measure the drift after it.
     let e0 = h[500].energy;
-    let drift = h[500..].iter().map(|s| (s.energy - e0).abs()).fold(0.0, f64::max);
+    let drift = h[500..]
+        .iter()
+        .map(|s| (s.energy - e0).abs())
+        .fold(0.0, f64::max);
     let per_minute = drift / e0 * 6.0;
     eprintln!(
         "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 10 s {drift:.3e} J = {per_minute:.2e} relative per minute (scaled x6)",
@@ -186,18 +224,28 @@ fn free_rolling_conserves_energy() {
 
 #[test]
 fn prescribed_steer_and_constant_wheel_speed_are_held() {
-    let s = EngineSettings { drive: Drive::ConstantRearWheelSpeed, ..Default::default() };
+    let s = EngineSettings {
+        drive: Drive::ConstantRearWheelSpeed,
+        ..Default::default()
+    };
     let b = presets::benchmark();
-    let init = InitialState { speed: 5.0, ..Default::default() };
+    let init = InitialState {
+        speed: 5.0,
+        ..Default::default()
+    };
     let mut e = Engine::new(&b, &s, &init).expect("engine");
     let omega0 = 5.0 / b.rear_wheel.radius;
     let w = 2.0 * std::f64::consts::PI;
     let (mut err2, mut sig2, mut worst_speed) = (0.0, 0.0, 0.0f64);
-    let n = 2000;
+    // One period: the prescribed steer does not balance, so the bicycle capsizes after it.
+    let n = 1000;
     for _ in 0..n {
         let t = e.time() + s.dt;
         let angle = 0.05 * (w * t).sin();
-        e.set_steer(SteerInput::Angle { angle, rate: 0.05 * w * (w * t).cos() });
+        e.set_steer(SteerInput::Angle {
+            angle,
+            rate: 0.05 * w * (w * t).cos(),
+        });
         e.step().expect("step");
         let st = e.state();
         err2 += (st.steer - angle).powi(2);
@@ -218,6 +266,32 @@ fn prescribed_steer_and_constant_wheel_speed_are_held() {
 }
 
 #[test]
+fn measured_steer_torque_is_the_applied_torque() {
+    // The steer torque is measured from the front assembly's angular-momentum balance, so a
+    // known applied torque must come back out of it.
+    let b = presets::benchmark();
+    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    e.set_steer(SteerInput::Torque(0.5));
+    // The first step is skipped: in it the tyres load rapier's compliant contact from zero
+    // (normal force 71 N instead of 309 N) and the balance is off by about 1.7 N m.
+    e.step().expect("step");
+    let mut worst: f64 = 0.0;
+    for _ in 0..500 {
+        e.step().expect("step");
+        worst = worst.max((e.state().steer_torque - 0.5).abs());
+    }
+    let mut free = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    let mut worst_free: f64 = 0.0;
+    free.step().expect("step");
+    for _ in 0..500 {
+        free.step().expect("step");
+        worst_free = worst_free.max(free.state().steer_torque.abs());
+    }
+    eprintln!("measured steer torque: applied 0.5 N m, max error {worst:.2e} N m; free steer max {worst_free:.2e} N m");
+    assert!(worst < 0.01 && worst_free < 0.01);
+}
+
+#[test]
 fn absurd_steer_torque_stops_with_a_non_finite_error() {
     let b = presets::benchmark();
     let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
@@ -231,7 +305,10 @@ fn absurd_steer_torque_stops_with_a_non_finite_error() {
     }
     match result {
         Err(EngineError::NonFinite { time, state }) => {
-            eprintln!("absurd torque: stopped at t = {time} s: {}", &state[..state.len().min(200)]);
+            eprintln!(
+                "absurd torque: stopped at t = {time} s: {}",
+                &state[..state.len().min(200)]
+            );
             assert!(e.step().is_err(), "stays stopped");
         }
         other => panic!("expected NonFinite, got {other:?}"),

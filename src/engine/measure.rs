@@ -212,3 +212,98 @@ fn orthonormal_vector(v: &Vector3<f64>) -> Vector3<f64> {
     let b = v.x * v.y * a;
     Vector3::new(b, sign + v.y * v.y * a, -v.y)
 }
+
+/// Quantities for the angular-momentum balance of a subsystem about an axis through a point
+/// `a` moving with the parent body: Euler's law about a moving point,
+/// `M_a = dH_a/dt + v_a x P`, with `H_a = sum(I w + (c - a) x m v)` and `P = sum(m v)`.
+/// Joint reactions have no moment about their own axis, so the axis component of `M_a`
+/// minus gravity and ground contact is the motor torque on that joint.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Balance {
+    /// Unit axis, world.
+    pub axis: Vector3<f64>,
+    /// The point on the axis, m.
+    pub point: Point3<f64>,
+    /// Angular momentum about `point`, N m s.
+    pub h: Vector3<f64>,
+    /// `v_a x P`, N m.
+    pub v_cross_p: Vector3<f64>,
+    /// Moment of gravity about `point`, N m.
+    pub gravity: Vector3<f64>,
+    /// The subsystem's tyre contact point, m.
+    pub contact: Point3<f64>,
+}
+
+/// Balance of the bodies `members` about `axis` through `point` (which moves with
+/// velocity `v_point`), with the tyre `tyre` (0 rear, 1 front).
+fn balance(
+    scene: &Scene,
+    s: &[BodyState; 4],
+    members: &[usize],
+    axis: Vector3<f64>,
+    point: Point3<f64>,
+    v_point: Vector3<f64>,
+    tyre: usize,
+) -> Balance {
+    let g = Vector3::new(0.0, 0.0, -scene.model.gravity);
+    let mut h = Vector3::zeros();
+    let mut p = Vector3::zeros();
+    let mut grav = Vector3::zeros();
+    for &i in members {
+        let b = &s[i];
+        let mi = &scene.model.inertia[i];
+        let r = b.pose.rotation.to_rotation_matrix();
+        let i_world = r.matrix() * mi.inertia * r.matrix().transpose();
+        let arm = b.com - point;
+        h += i_world * b.w + arm.cross(&(b.v * mi.mass));
+        p += b.v * mi.mass;
+        grav += arm.cross(&(g * mi.mass));
+    }
+    Balance {
+        axis,
+        point,
+        h,
+        v_cross_p: v_point.cross(&p),
+        gravity: grav,
+        contact: tyre_point(scene, s, tyre),
+    }
+}
+
+/// Steer balance: front frame and front wheel about the steer axis (up) through the point
+/// where it meets the ground in the reference configuration, fixed in the rear frame.
+pub(crate) fn steer_balance(scene: &Scene, s: &[BodyState; 4]) -> Balance {
+    let rear = rear_frame_hub_pose(scene, &s[super::build::REAR_FRAME].pose);
+    let point = rear * Point3::from(scene.model.geo.steer_axis_point);
+    let axis = rear.rotation * scene.model.geo.steer_axis;
+    let v_point = s[super::build::REAR_FRAME].velocity_at(&point);
+    balance(
+        scene,
+        s,
+        &[super::build::FRONT_FRAME, super::build::FRONT_WHEEL],
+        axis,
+        point,
+        v_point,
+        1,
+    )
+}
+
+/// Drive balance: the rear wheel about its axle (+y, left) through its hub.
+pub(crate) fn drive_balance(scene: &Scene, s: &[BodyState; 4]) -> Balance {
+    let w = &s[super::build::REAR_WHEEL];
+    let point = Point3::from(w.pose.translation.vector);
+    let axis = w.pose.rotation * Vector3::y();
+    balance(scene, s, &[super::build::REAR_WHEEL], axis, point, w.v, 0)
+}
+
+/// Average motor torque about the axis over a step of `dt` from the balances before (`b0`)
+/// and after (`b1`) it and the tyre's ground impulse `impulse` over the step (trapezoidal
+/// averages; the axis taken at mid-step), N m.
+pub(crate) fn motor_torque(b0: &Balance, b1: &Balance, impulse: &Vector3<f64>, dt: f64) -> f64 {
+    let e = (b0.axis + b1.axis).normalize();
+    let dh = e.dot(&(b1.h - b0.h));
+    let vxp = 0.5 * e.dot(&(b0.v_cross_p + b1.v_cross_p));
+    let grav = 0.5 * e.dot(&(b0.gravity + b1.gravity));
+    let arm = 0.5 * ((b0.contact - b0.point) + (b1.contact - b1.point));
+    let contact = e.dot(&arm.cross(impulse));
+    (dh + dt * vxp - dt * grav - contact) / dt
+}

@@ -110,7 +110,7 @@ pub enum SteerInput {
 /// Bandwidth of the steer and drive servos, rad/s. Both are implicit (rapier's joint springs
 /// and damping are backward Euler), so a bandwidth near 1/substep is stable; it only sets how
 /// stiffly the target is held.
-pub const SERVO_BANDWIDTH: f64 = 2000.0;
+pub const SERVO_BANDWIDTH: f64 = 4.0e4;
 
 /// State of the bicycle after a step. Angles public convention; vectors in the world frame
 /// (x forward, y left, z up) unless said otherwise.
@@ -157,10 +157,13 @@ pub struct EngineState {
     pub rear_friction: [f64; 2],
     /// Friction force on the front tyre, N, as `rear_friction`.
     pub front_friction: [f64; 2],
-    /// Steer torque applied by the steer input over the last step, N m, public sign (for
-    /// [`SteerInput::Angle`] the servo's torque evaluated at the end of the step).
+    /// Steer torque applied by the steer input over the last step (its average), N m, public
+    /// sign. Measured, not taken from the input: the angular-momentum balance of the front
+    /// frame and wheel about the steer axis (Euler's law about a moving point), minus gravity
+    /// and the front tyre's ground impulse; the joint reaction has no moment about its axis.
     pub steer_torque: f64,
-    /// Drive torque on the rear wheel about its axle (positive drives forward), N m.
+    /// Drive torque on the rear wheel about its axle over the last step (its average; positive
+    /// drives forward), N m, measured like `steer_torque` from the rear wheel's balance.
     pub drive_torque: f64,
     /// Kinetic + gravitational potential energy (zero at z = 0), J.
     pub energy: f64,
@@ -304,12 +307,28 @@ impl Engine {
         if let Err(bad) = self.apply_controls() {
             return Err(self.fail(bad));
         }
+        let before = measure::body_states(&self.scene).map(|s| {
+            (
+                measure::steer_balance(&self.scene, &s),
+                measure::drive_balance(&self.scene, &s),
+            )
+        });
         self.scene.world.step_with_events(&self.scene.hook, &());
         self.time += self.settings.dt;
         if !self.scene.world.quarantine().is_empty() {
             return Err(self.fail("a body's pose or velocity (rapier quarantined it)".into()));
         }
-        self.update_torques();
+        if let (Some((steer0, drive0)), Some(s)) = (before, measure::body_states(&self.scene)) {
+            let dt = self.settings.dt;
+            let impulse =
+                |k: usize| measure::ground_force(&self.scene, self.scene.tyres[k], dt) * dt;
+            let steer1 = measure::steer_balance(&self.scene, &s);
+            let drive1 = measure::drive_balance(&self.scene, &s);
+            // The balance gives the torque about the upward axis; public steer torque is
+            // positive to the right, about the downward axis.
+            self.steer_torque = -measure::motor_torque(&steer0, &steer1, &impulse(1), dt);
+            self.drive_torque = measure::motor_torque(&drive0, &drive1, &impulse(0), dt);
+        }
         match self.measure() {
             Ok(state) => {
                 self.last = state;
@@ -431,33 +450,6 @@ impl Engine {
             rb.add_torque(convert::vec_to_g(&(-axle * drive_ff)), false);
         }
         Ok(())
-    }
-
-    /// Torques the inputs applied over the step just taken, public signs.
-    fn update_torques(&mut self) {
-        let Some(mb) = measure::multibody(&self.scene) else {
-            return;
-        };
-        let qd = mb.generalized_velocity();
-        let dofs = self.scene.dofs;
-        let q_steer = mb
-            .link(self.scene.links[FRONT_FRAME])
-            .map(|l| l.joint.coords()[3])
-            .unwrap_or(f64::NAN);
-        let (k, c) = self.steer_gains;
-        self.steer_torque = match self.steer_input {
-            SteerInput::Free => 0.0,
-            SteerInput::Torque(t) => t,
-            SteerInput::Angle { angle, rate } => {
-                // Joint-coordinate servo torque at the end of the step, back to public sign.
-                let tau = -k * (q_steer + angle) - c * (qd[dofs.steer] + rate);
-                -tau
-            }
-        };
-        self.drive_torque = match self.drive {
-            Some((c, omega)) => c * (omega - qd[dofs.rear_spin]),
-            None => 0.0,
-        };
     }
 
     /// Read the state; on a non-finite or diverged quantity, say which.
