@@ -318,3 +318,121 @@ fn absurd_steer_torque_stops_with_a_non_finite_error() {
     e.set_steer(SteerInput::Torque(f64::NAN));
     assert!(matches!(e.step(), Err(EngineError::NonFinite { .. })));
 }
+
+#[test]
+fn initial_state_rolls_without_slip_and_matches_the_geometry() {
+    use bikecheck::bicycle::geometry::{pitch_for_contact, pose, Configuration, FrameGeometry};
+    let b = presets::benchmark();
+    let init = InitialState {
+        speed: 4.0,
+        roll: 0.1,
+        roll_rate: 0.3,
+        steer: 0.2,
+        steer_rate: -0.4,
+    };
+    for crown in [0.0, 0.02] {
+        let s = EngineSettings {
+            tyre_crown_radius: crown,
+            ..Default::default()
+        };
+        let e = Engine::new(&b, &s, &init).expect("engine");
+        let st = e.state();
+        let worst_slip = st
+            .rear_slip
+            .iter()
+            .chain(&st.front_slip)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        eprintln!(
+            "initial state (crown {crown} m): slip max {worst_slip:.1e} m/s, roll {:.6} steer {:.6} rates {:.6} {:.6}, speed {:.6}, yaw rate {:.5} rad/s, contact heights {:.1e} {:.1e} m",
+            st.roll, st.steer, st.roll_rate, st.steer_rate, st.speed, st.yaw_rate, st.rear_contact[2], st.front_contact[2]
+        );
+        assert!(worst_slip < 1e-10);
+        for (got, want) in [
+            (st.roll, init.roll),
+            (st.steer, init.steer),
+            (st.roll_rate, init.roll_rate),
+            (st.steer_rate, init.steer_rate),
+            (st.speed, init.speed),
+            (st.rear_contact[2], 0.0),
+            (st.front_contact[2], 0.0),
+        ] {
+            assert!((got - want).abs() < 1e-10, "{got} vs {want}");
+        }
+        // Turning right (steer > 0) at speed turns the heading right.
+        assert!(st.yaw_rate > 0.0);
+        if crown == 0.0 {
+            // The multibody is placed exactly where geometry::pose puts the bicycle.
+            let geo = FrameGeometry::of(&b);
+            let pitch = pitch_for_contact(&geo, init.roll, init.steer).expect("contact");
+            let q = Configuration {
+                roll: init.roll,
+                steer: init.steer,
+                pitch,
+                ..Default::default()
+            };
+            let want = pose(&geo, &q);
+            let got = e.pose();
+            for (g, w) in [
+                (got.rear_frame, want.rear_frame),
+                (got.front_frame, want.front_frame),
+            ] {
+                assert!((g.translation.vector - w.translation.vector).norm() < 1e-12);
+                assert!(g.rotation.angle_to(&w.rotation) < 1e-12);
+            }
+            assert!((got.front_contact - want.front_contact).norm() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn toroidal_tyre_rolls_and_stays_self_stable_at_5_m_s() {
+    let s = EngineSettings {
+        tyre_crown_radius: 0.02,
+        ..Default::default()
+    };
+    let h = run(kick(5.0), s, 6.0, SteerInput::Free);
+    let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
+    let (re, im) = weave(&eigs);
+    let late = h[4500..]
+        .iter()
+        .map(|s| s.roll_rate.abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "crown 20 mm at 5 m/s: weave {re:.4} +- {im:.4} i; late roll-rate peak {late:.5} rad/s"
+    );
+    assert!(re < 0.0 && late < 0.01);
+}
+
+/// Accuracy and cost against the number of substeps (run with --ignored --nocapture).
+#[test]
+#[ignore]
+fn substep_study() {
+    for (dt, sub) in [
+        (1e-3, 1),
+        (1e-3, 2),
+        (1e-3, 4),
+        (1e-3, 8),
+        (2e-3, 4),
+        (5e-4, 4),
+    ] {
+        let s = EngineSettings {
+            dt,
+            substeps: sub,
+            ..Default::default()
+        };
+        let t0 = std::time::Instant::now();
+        let h3 = run(kick(3.0), s, 1.5, SteerInput::Free);
+        let el = t0.elapsed().as_secs_f64() / h3.len() as f64;
+        let e3 = weave(&fitted_eigenvalues(&h3, (0.01 / dt) as usize, dt));
+        let h5 = run(kick(5.0), s, 3.0, SteerInput::Free);
+        let e5 = weave(&fitted_eigenvalues(&h5, (0.01 / dt) as usize, dt));
+        let k = (0.5 / dt) as usize;
+        let drift = h5[k..]
+            .iter()
+            .map(|x| (x.energy - h5[k].energy).abs())
+            .fold(0.0, f64::max)
+            / h5[k].energy;
+        eprintln!("dt {dt:e} x{sub}: {:.1} us/step; weave3 {:.4}+{:.4}i (err {:.3} %), weave5 {:.4}+{:.4}i, energy drift 2.5 s {:.2e}",
+            el * 1e6, e3.0, e3.1, 100.0 * (e3.1 - 2.31582447384325).abs() / 2.31582447384325, e5.0, e5.1, drift);
+    }
+}
