@@ -7,7 +7,11 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 fn bench_step(c: &mut Criterion) {
     let b = presets::benchmark();
     let s = EngineSettings::default();
-    let init = InitialState { speed: 5.0, roll_rate: 0.05, ..Default::default() };
+    let init = InitialState {
+        speed: 5.0,
+        roll_rate: 0.05,
+        ..Default::default()
+    };
     let mut g = c.benchmark_group("engine");
     g.throughput(Throughput::Elements(1));
     g.bench_function("step benchmark bicycle 1 ms x4 substeps", |bench| {

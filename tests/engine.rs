@@ -222,10 +222,13 @@ fn free_rolling_conserves_energy() {
     assert!(per_minute < 1e-5);
 }
 
-#[test]
-fn prescribed_steer_and_constant_wheel_speed_are_held() {
+/// Track 0.05 sin(2 pi t) rad for 1 s at 5 m/s with the rear wheel speed held; returns the RMS
+/// tracking error relative to the signal's RMS, the worst relative wheel-rate error and the
+/// roll history.
+fn track_sine(servo: SteerServo) -> (f64, f64, Vec<f64>) {
     let s = EngineSettings {
         drive: Drive::ConstantRearWheelSpeed,
+        steer_servo: servo,
         ..Default::default()
     };
     let b = presets::benchmark();
@@ -237,6 +240,7 @@ fn prescribed_steer_and_constant_wheel_speed_are_held() {
     let omega0 = 5.0 / b.rear_wheel.radius;
     let w = 2.0 * std::f64::consts::PI;
     let (mut err2, mut sig2, mut worst_speed) = (0.0, 0.0, 0.0f64);
+    let mut roll = vec![];
     // One period: the prescribed steer does not balance, so the bicycle capsizes after it.
     let n = 1000;
     for _ in 0..n {
@@ -251,15 +255,37 @@ fn prescribed_steer_and_constant_wheel_speed_are_held() {
         err2 += (st.steer - angle).powi(2);
         sig2 += angle.powi(2);
         worst_speed = worst_speed.max((st.rear_wheel_rate - omega0).abs() / omega0);
+        roll.push(st.roll);
     }
     let rel = (err2 / sig2).sqrt();
     eprintln!(
-        "steer tracking RMS error {:.4} % of the signal; rear wheel rate error max {:.2e} %; final steer torque {:.3} N m, drive torque {:.3} N m, roll {:.3} rad",
+        "steer tracking ({servo:?}) RMS error {:.4} % of the signal; rear wheel rate error max {:.2e} %; final steer torque {:.3} N m, drive torque {:.3} N m, roll {:.3} rad",
         100.0 * rel,
         100.0 * worst_speed,
         e.state().steer_torque,
         e.state().drive_torque,
         e.state().roll
+    );
+    (rel, worst_speed, roll)
+}
+
+#[test]
+fn prescribed_steer_and_constant_wheel_speed_are_held() {
+    let (rel, worst_speed, roll) = track_sine(SteerServo::Implicit);
+    let (rel_k, worst_k, roll_k) = track_sine(SteerServo::Kinematic);
+    let droll = roll
+        .iter()
+        .zip(&roll_k)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "steer servos: implicit RMS error {:.4} %, kinematic {:.2e} %; wheel rate error {:.2e} / {:.2e} %; roll after 1 s {:.4} / {:.4} rad (max difference {droll:.4} rad)",
+        100.0 * rel,
+        100.0 * rel_k,
+        100.0 * worst_speed,
+        100.0 * worst_k,
+        roll.last().unwrap(),
+        roll_k.last().unwrap()
     );
     assert!(rel < 1e-3);
     assert!(worst_speed < 1e-4);

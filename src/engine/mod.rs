@@ -43,6 +43,24 @@ pub struct EngineSettings {
     pub tyre_crown_radius: f64,
     /// Rear-wheel drive.
     pub drive: Drive,
+    /// How [`SteerInput::Angle`] is realised.
+    pub steer_servo: SteerServo,
+}
+
+/// How a prescribed steer angle is realised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SteerServo {
+    /// An implicit spring-damper on the steer joint (rapier joint spring and damping,
+    /// backward Euler) of bandwidth [`SERVO_BANDWIDTH`], critically damped on the joint's
+    /// apparent inertia, with the target rate fed forward. The servo torque acts on both
+    /// bodies, so the rest of the bicycle feels the steering's inertial reaction.
+    #[default]
+    Implicit,
+    /// The steer joint made a rapier *kinematic* coordinate whose velocity is set each step to
+    /// reach the target angle exactly at the step's end. rapier removes kinematic coordinates
+    /// from the mass matrix, so the inertial coupling of the prescribed steer acceleration on
+    /// the other coordinates is lost: kept for comparison only.
+    Kinematic,
 }
 
 impl Default for EngineSettings {
@@ -53,6 +71,7 @@ impl Default for EngineSettings {
             friction: 1.0,
             tyre_crown_radius: 0.0,
             drive: Drive::Free,
+            steer_servo: SteerServo::Implicit,
         }
     }
 }
@@ -393,6 +412,11 @@ impl Engine {
         let (k, c) = self.steer_gains;
         // Generalised force on the steer joint coordinate (about +e, = -public steer) fed
         // forward, and the spring's rest position (joint coordinate).
+        let q_steer = measure::multibody(&self.scene)
+            .and_then(|mb| mb.link(self.scene.links[FRONT_FRAME]))
+            .map(|l| l.joint.coords()[3])
+            .ok_or("steer link missing")?;
+        let mut kinematic_rate = None;
         let (steer_k, steer_c, steer_rest, steer_ff) = match self.steer_input {
             SteerInput::Free => (0.0, 0.0, 0.0, 0.0),
             SteerInput::Torque(t) => {
@@ -405,7 +429,12 @@ impl Engine {
                 if !(angle.is_finite() && rate.is_finite()) {
                     return Err(format!("steer angle input {angle}, rate {rate}"));
                 }
-                (k, c, -angle, c * -rate)
+                if self.settings.steer_servo == SteerServo::Kinematic {
+                    kinematic_rate = Some((-angle - q_steer) / self.settings.dt);
+                    (0.0, 0.0, 0.0, 0.0)
+                } else {
+                    (k, c, -angle, c * -rate)
+                }
             }
         };
         let (drive_c, drive_ff) = match self.drive {
@@ -428,6 +457,10 @@ impl Engine {
         if let Some(link) = mb.link_mut(links[FRONT_FRAME]) {
             // Index 3 = the first angular axis of the joint frame: the revolute's axis.
             link.joint.set_spring(3, steer_k, steer_rest);
+            link.joint.kinematic = kinematic_rate.is_some();
+        }
+        if let Some(rate) = kinematic_rate {
+            mb.generalized_velocity_mut()[dofs.steer] = rate;
         }
         let b = self.scene.bodies;
         let pairs = [
