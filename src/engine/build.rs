@@ -273,7 +273,7 @@ pub(crate) fn contact_pose(
         }
         let h = 1e-7;
         let df = (lifted(pitch + h).1 - lifted(pitch - h).1) / (2.0 * h);
-        if !(df.abs() > 1e-12) {
+        if df.is_nan() || df.abs() <= 1e-12 {
             return Err(no_contact());
         }
         pitch -= (f / df).clamp(-0.2, 0.2);
@@ -333,12 +333,8 @@ fn rolling_rows(p: &BicyclePose, geo: &FrameGeometry, tyres: &[Tyre; 2], u: &Spe
     let slip_r = v_hub + w_rw.cross(&(c_r - hub_r));
     let slip_f = v_hub_f + w_fw.cross(&(c_f - hub_f));
     let rates = super::measure::euler_rates(&p.rear_frame.rotation, &w_b);
-    let speed = super::measure::rear_contact_speed(
-        &p.rear_frame.rotation,
-        &v_hub,
-        &rates,
-        tyres[0].radius - tyres[0].crown,
-    );
+    let speed =
+        super::measure::rear_contact_speed(&v_hub, &rates, tyres[0].radius - tyres[0].crown);
     Speeds::from_column_slice(&[
         slip_r.x,
         slip_r.y,

@@ -52,13 +52,7 @@ pub(crate) fn euler_rates(q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> EulerRat
 ///
 /// The hub is `r_eff u` above the tyre's crown centre with `u = Rz(h) (0, -sin roll, cos roll)`
 /// (`r_eff` = r - rho), so `v_contact . f = v_hub . f - r_eff h' sin(roll)`.
-pub(crate) fn rear_contact_speed(
-    q: &UnitQuaternion<f64>,
-    v_hub: &Vector3<f64>,
-    rates: &EulerRates,
-    r_eff: f64,
-) -> f64 {
-    let _ = q;
+pub(crate) fn rear_contact_speed(v_hub: &Vector3<f64>, rates: &EulerRates, r_eff: f64) -> f64 {
     let h = -rates.yaw;
     let f = Vector3::new(h.cos(), h.sin(), 0.0);
     v_hub.dot(&f) - r_eff * (-rates.yaw_rate) * rates.roll.sin()

@@ -15,6 +15,10 @@
 //! public angle is in the benchmark convention: roll positive = lean right, steer positive =
 //! steer right, yaw positive = heading turned right.
 //!
+//! Inputs: a steer servo or torque ([`SteerInput`]) and an optional rear-wheel speed servo
+//! ([`Drive`]). The torques reported in [`EngineState`] are *measured* from the angular-momentum
+//! balance of the driven bodies, not echoed from the inputs.
+//!
 //! Submodules: `build` (scene and initial state), [`contact`] (tyre geometry and the contact
 //! hook), `measure` (state read-out), `convert` (nalgebra <-> glam).
 
@@ -519,12 +523,8 @@ impl Engine {
         let rates = measure::euler_rates(&p.rear_frame.rotation, &s[REAR_FRAME].w);
         let hub_r = Point3::from(p.rear_frame.translation.vector);
         let v_hub = s[REAR_FRAME].velocity_at(&hub_r);
-        let speed = measure::rear_contact_speed(
-            &p.rear_frame.rotation,
-            &v_hub,
-            &rates,
-            m.tyres[0].radius - m.tyres[0].crown,
-        );
+        let speed =
+            measure::rear_contact_speed(&v_hub, &rates, m.tyres[0].radius - m.tyres[0].crown);
         let q_steer = mb
             .link(scene.links[FRONT_FRAME])
             .map(|l| l.joint.coords()[3]);
