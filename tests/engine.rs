@@ -206,20 +206,20 @@ fn upright_without_kick_stays_upright_for_10_s() {
 #[test]
 fn free_rolling_conserves_energy() {
     let s = EngineSettings::default();
-    let h = run(kick(5.0), s, 10.5, SteerInput::Free);
-    // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm):
-    // measure the drift after it.
-    let e0 = h[500].energy;
-    let drift = h[500..]
-        .iter()
-        .map(|s| (s.energy - e0).abs())
-        .fold(0.0, f64::max);
-    let per_minute = drift / e0 * 6.0;
+    let h = run(kick(5.0), s, 60.5, SteerInput::Free);
+    // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm, 0.08 J
+    // of potential energy): measure the drift over the full simulated minute after it.
+    let k = 500;
+    let e0 = h[k].energy;
+    let drift = h[k..].iter().map(|s| (s.energy - e0).abs()).fold(0.0, f64::max);
+    let end = h.last().unwrap();
     eprintln!(
-        "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 10 s {drift:.3e} J = {per_minute:.2e} relative per minute (scaled x6)",
-        h[0].energy
+        "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 60 s {drift:.3e} J = {:.2e} relative; speed at 60.5 s {:.5} m/s",
+        h[0].energy,
+        drift / e0,
+        end.speed
     );
-    assert!(per_minute < 1e-5);
+    assert!(drift / e0 < 1e-5);
 }
 
 /// Track 0.05 sin(2 pi t) rad for 1 s at 5 m/s with the rear wheel speed held; returns the RMS
