@@ -462,3 +462,16 @@ fn substep_study() {
             el * 1e6, e3.0, e3.1, 100.0 * (e3.1 - 2.31582447384325).abs() / 2.31582447384325, e5.0, e5.1, drift);
     }
 }
+
+#[test]
+fn huang_preset_runs() {
+    // Vertical steer axis, zero trail, light wheels: not self-stable, but it must simulate.
+    let b = presets::huang();
+    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    for _ in 0..1000 {
+        e.step().expect("step");
+    }
+    let st = e.state();
+    eprintln!("huang after 1 s: roll {:.4} steer {:.4} speed {:.4}", st.roll, st.steer, st.speed);
+    assert!(st.speed > 4.9 && st.constraint_error < 1e-9);
+}
