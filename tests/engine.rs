@@ -211,7 +211,10 @@ fn free_rolling_conserves_energy() {
     // of potential energy): measure the drift over the full simulated minute after it.
     let k = 500;
     let e0 = h[k].energy;
-    let drift = h[k..].iter().map(|s| (s.energy - e0).abs()).fold(0.0, f64::max);
+    let drift = h[k..]
+        .iter()
+        .map(|s| (s.energy - e0).abs())
+        .fold(0.0, f64::max);
     let end = h.last().unwrap();
     eprintln!(
         "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 60 s {drift:.3e} J = {:.2e} relative; speed at 60.5 s {:.5} m/s",
@@ -472,6 +475,9 @@ fn huang_preset_runs() {
         e.step().expect("step");
     }
     let st = e.state();
-    eprintln!("huang after 1 s: roll {:.4} steer {:.4} speed {:.4}", st.roll, st.steer, st.speed);
+    eprintln!(
+        "huang after 1 s: roll {:.4} steer {:.4} speed {:.4}",
+        st.roll, st.steer, st.speed
+    );
     assert!(st.speed > 4.9 && st.constraint_error < 1e-9);
 }

@@ -577,3 +577,244 @@ pub(crate) fn build(
         model,
     })
 }
+
+/// An experiment, not part of the engine: the same bodies, tyres and initial state with rapier
+/// *impulse* joints (maximal coordinates) instead of the multibody, to compare cost and
+/// accuracy (`cargo test --release --lib impulse -- --ignored --nocapture`).
+#[cfg(test)]
+mod impulse_experiment {
+    use super::*;
+    use crate::bicycle::geometry::yaw_roll_pitch;
+    use crate::bicycle::presets;
+
+    fn impulse_roll_history(init: &InitialState, steps: usize) -> (Vec<(f64, f64)>, f64, f64) {
+        let b = presets::benchmark();
+        let s = EngineSettings::default();
+        let geo = FrameGeometry::of(&b);
+        let tyres = [
+            Tyre {
+                radius: b.rear_wheel.radius,
+                crown: 0.0,
+            },
+            Tyre {
+                radius: b.front_wheel.radius,
+                crown: 0.0,
+            },
+        ];
+        let inertia = inertias(&b, &geo);
+        let p = contact_pose(&geo, &tyres, init.roll, init.steer).unwrap();
+        let u = rolling_speeds(&p, &geo, &tyres, init).unwrap();
+        let mut world = PhysicsWorld::new();
+        world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -b.gravity);
+        world.integration_parameters.dt = s.dt;
+        world.integration_parameters.num_solver_iterations = s.substeps;
+        world.integration_parameters.max_ccd_substeps = 0;
+        world.integration_parameters.contact_recycling = false;
+        let poses = [
+            p.rear_frame * Translation3::from(geo.rear_body_com),
+            p.rear_wheel,
+            p.front_frame,
+            p.front_wheel,
+        ];
+        // Body velocities from the rolling solution.
+        let v_hub = Vector3::new(u[0], u[1], u[2]);
+        let w_b = Vector3::new(u[3], u[4], u[5]);
+        let hub_r = p.rear_frame.translation.vector;
+        let axis_point = (p.rear_frame * Point3::from(geo.steer_axis_point)).coords;
+        let e = p.rear_frame.rotation * geo.steer_axis;
+        let w_h = w_b + e * u[7];
+        let v_axis = v_hub + w_b.cross(&(axis_point - hub_r));
+        let com_h = (p.front_frame * Point3::from(geo.front_assembly_com)).coords;
+        let hub_f = p.front_frame.translation.vector;
+        let vels = [
+            (
+                v_hub + w_b.cross(&(poses[0].translation.vector - hub_r)),
+                w_b,
+            ),
+            (v_hub, w_b + p.rear_wheel.rotation * Vector3::y() * u[6]),
+            (v_axis + w_h.cross(&(com_h - axis_point)), w_h),
+            (
+                v_axis + w_h.cross(&(hub_f - axis_point)),
+                w_h + p.front_wheel.rotation * Vector3::y() * u[8],
+            ),
+        ];
+        let mut h = [RigidBodyHandle::invalid(); 4];
+        for i in 0..4 {
+            let mi = &inertia[i];
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(iso_to_g(&poses[i]))
+                .additional_mass_properties(MassProperties::with_inertia_matrix(
+                    vec_to_g(&mi.com),
+                    mi.mass,
+                    mat_to_g(&mi.inertia),
+                ))
+                .linvel(vec_to_g(&vels[i].0))
+                .angvel(vec_to_g(&vels[i].1))
+                .can_sleep(false)
+                .build();
+            h[i] = world.bodies.insert(rb);
+        }
+        world.colliders.insert(
+            ColliderBuilder::cuboid(1.0e4, 1.0e4, 1.0)
+                .translation(rapier3d_f64::math::Vector::new(0.0, 0.0, -1.0))
+                .build(),
+        );
+        let mut tc = [ColliderHandle::invalid(); 2];
+        for (k, (body, r)) in [(h[1], tyres[0]), (h[3], tyres[1])].into_iter().enumerate() {
+            let co = ColliderBuilder::ball(r.radius)
+                .density(0.0)
+                .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+                .build();
+            tc[k] = world
+                .colliders
+                .insert_with_parent(co, body, &mut world.bodies);
+        }
+        let hook = TyreHook {
+            wheels: [
+                WheelContact {
+                    collider: tc[0],
+                    tyre: tyres[0],
+                },
+                WheelContact {
+                    collider: tc[1],
+                    tyre: tyres[1],
+                },
+            ],
+            friction: 1.0,
+        };
+        let y = rapier3d_f64::math::Vector::Y;
+        let zero = rapier3d_f64::math::Vector::ZERO;
+        let joints = [
+            (
+                0,
+                1,
+                RevoluteJointBuilder::new(y)
+                    .local_anchor1(vec_to_g(&(-geo.rear_body_com)))
+                    .local_anchor2(zero),
+            ),
+            (
+                0,
+                2,
+                RevoluteJointBuilder::new(vec_to_g(&geo.steer_axis))
+                    .local_anchor1(vec_to_g(&(geo.steer_axis_point - geo.rear_body_com)))
+                    .local_anchor2(vec_to_g(&(geo.steer_axis_point - geo.front_hub))),
+            ),
+            (
+                2,
+                3,
+                RevoluteJointBuilder::new(y)
+                    .local_anchor1(zero)
+                    .local_anchor2(zero),
+            ),
+        ];
+        for (a, c, j) in joints {
+            world
+                .impulse_joints
+                .insert(h[a], h[c], j.contacts_enabled(false), true);
+        }
+        let t0 = std::time::Instant::now();
+        let mut roll = vec![];
+        let mut worst_joint: f64 = 0.0;
+        let mut energies = vec![];
+        for _ in 0..steps {
+            world.step_with_events(&hook, &());
+            let q = crate::engine::convert::quat_from_g(*world.bodies[h[0]].rotation());
+            let qf = crate::engine::convert::quat_from_g(*world.bodies[h[2]].rotation());
+            let rel = q.inverse() * qf;
+            let steer = -2.0 * rel.imag().dot(&geo.steer_axis).atan2(rel.w);
+            roll.push((yaw_roll_pitch(&q).1, steer));
+            let rear_hub = crate::engine::convert::iso_from_g(world.bodies[h[0]].position())
+                * Point3::from(-geo.rear_body_com);
+            let wheel = crate::engine::convert::vec_from_g(world.bodies[h[1]].translation());
+            worst_joint = worst_joint.max((rear_hub.coords - wheel).norm());
+            let mut energy = 0.0;
+            for (i, hb) in h.iter().enumerate() {
+                let rb = &world.bodies[*hb];
+                let r = crate::engine::convert::quat_from_g(*rb.rotation()).to_rotation_matrix();
+                let iw = r.matrix() * inertia[i].inertia * r.matrix().transpose();
+                let w = crate::engine::convert::vec_from_g(rb.angvel());
+                let v = crate::engine::convert::vec_from_g(rb.linvel());
+                let com = crate::engine::convert::vec_from_g(rb.center_of_mass());
+                energy += 0.5 * inertia[i].mass * v.norm_squared()
+                    + 0.5 * w.dot(&(iw * w))
+                    + inertia[i].mass * b.gravity * com.z;
+            }
+            energies.push(energy);
+        }
+        let k = 500.min(energies.len() - 1);
+        let drift = energies[k..]
+            .iter()
+            .map(|x| (x - energies[k]).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "  impulse joints: energy drift after settling {:.2e} relative over {:.1} s",
+            drift / energies[k],
+            (steps - k) as f64 * s.dt
+        );
+        (roll, t0.elapsed().as_secs_f64() / steps as f64, worst_joint)
+    }
+
+    /// Weave eigenvalue of a (roll, steer) history sampled every 1 ms: least-squares linear map
+    /// on the delay-embedded state (roll, steer at k and k - 10), complex pair.
+    fn weave_fit(h: &[(f64, f64)]) -> (f64, f64) {
+        let every = 10;
+        let xs: Vec<[f64; 4]> = (1..h.len() / every)
+            .map(|k| {
+                let (a, b) = (h[k * every], h[(k - 1) * every]);
+                [a.0, a.1, b.0, b.1]
+            })
+            .collect();
+        let n = xs.len() - 1;
+        let x = nalgebra::DMatrix::from_fn(4, n, |i, j| xs[j][i]);
+        let y = nalgebra::DMatrix::from_fn(4, n, |i, j| xs[j + 1][i]);
+        let a = (&y * x.transpose()) * (&x * x.transpose()).try_inverse().unwrap();
+        let a4 = nalgebra::Matrix4::from_fn(|i, j| a[(i, j)]);
+        let ts = 0.01;
+        a4.complex_eigenvalues()
+            .iter()
+            .map(|mu| mu.ln() / ts)
+            .filter(|l| l.im > 0.1)
+            .map(|l| (l.re, l.im))
+            .next()
+            .unwrap_or((f64::NAN, f64::NAN))
+    }
+
+    #[test]
+    #[ignore]
+    fn impulse_joints_vs_multibody() {
+        for speed in [3.0, 5.0] {
+            let init = InitialState {
+                speed,
+                roll_rate: 0.05,
+                ..Default::default()
+            };
+            let n = 1500;
+            let (roll_i, us_i, joint_err) = impulse_roll_history(&init, n);
+            let b = presets::benchmark();
+            let mut e = crate::engine::Engine::new(&b, &EngineSettings::default(), &init).unwrap();
+            let t0 = std::time::Instant::now();
+            let mut roll_m = vec![];
+            for _ in 0..n {
+                e.step().unwrap();
+                roll_m.push((e.state().roll, e.state().steer));
+            }
+            let us_m = t0.elapsed().as_secs_f64() / n as f64;
+            let diff = roll_i
+                .iter()
+                .zip(&roll_m)
+                .map(|(a, b)| (a.0 - b.0).abs())
+                .fold(0.0, f64::max);
+            let peak = roll_m.iter().map(|x| x.0.abs()).fold(0.0, f64::max);
+            eprintln!(
+                "  weave fit: impulse {:?}, multibody {:?}",
+                weave_fit(&roll_i),
+                weave_fit(&roll_m)
+            );
+            eprintln!(
+                "{speed} m/s: impulse joints {:.1} us/step, multibody (with state read-out) {:.1} us/step; max roll difference {diff:.2e} rad of peak {peak:.3e}; impulse rear-axle joint error {joint_err:.2e} m",
+                us_i * 1e6,
+                us_m * 1e6
+            );
+        }
+    }
+}

@@ -115,7 +115,10 @@ mod tests {
     #[test]
     fn torus_lowest_point_is_r_below_an_upright_hub_and_knife_edge_matches_the_rim() {
         let hub = Point3::new(0.3, -0.2, 0.35);
-        let t = Tyre { radius: 0.35, crown: 0.03 };
+        let t = Tyre {
+            radius: 0.35,
+            crown: 0.03,
+        };
         let p = t.lowest_point(&hub, &Vector3::y());
         assert!((p - Point3::new(0.3, -0.2, 0.0)).norm() < 1e-15);
         // Leaned by phi: the tube centre is (r - rho) cos(phi) below the hub, the tyre rho more.
@@ -123,7 +126,13 @@ mod tests {
         let axle = Vector3::new(0.0, phi.cos(), phi.sin());
         let p = t.lowest_point(&hub, &axle);
         assert!((hub.z - p.z - ((0.35 - 0.03) * phi.cos() + 0.03)).abs() < 1e-15);
-        let knife = Tyre { radius: 0.35, crown: 0.0 };
-        assert_eq!(knife.lowest_point(&hub, &axle), rim_lowest_point(&hub, &axle, 0.35));
+        let knife = Tyre {
+            radius: 0.35,
+            crown: 0.0,
+        };
+        assert_eq!(
+            knife.lowest_point(&hub, &axle),
+            rim_lowest_point(&hub, &axle, 0.35)
+        );
     }
 }
