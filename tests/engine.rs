@@ -21,15 +21,22 @@ fn run(init: InitialState, s: EngineSettings, t_end: f64, steer: SteerInput) -> 
 }
 
 fn kick(speed: f64) -> InitialState {
-    InitialState { speed, roll_rate: 0.05, ..Default::default() }
+    InitialState {
+        speed,
+        roll_rate: 0.05,
+        ..Default::default()
+    }
 }
 
 /// Continuous-time eigenvalues (re, im) of the best linear map x_{k+1} = A x_k fitted by least
 /// squares to the sampled (roll, steer, roll rate, steer rate) history (dynamic mode
 /// decomposition): model-free, so it measures the engine's own modes.
 fn fitted_eigenvalues(h: &[EngineState], every: usize, dt: f64) -> Vec<(f64, f64)> {
-    let xs: Vec<[f64; 4]> =
-        h.iter().step_by(every).map(|s| [s.roll, s.steer, s.roll_rate, s.steer_rate]).collect();
+    let xs: Vec<[f64; 4]> = h
+        .iter()
+        .step_by(every)
+        .map(|s| [s.roll, s.steer, s.roll_rate, s.steer_rate])
+        .collect();
     let n = xs.len() - 1;
     let x = DMatrix::from_fn(4, n, |i, j| xs[j][i]);
     let y = DMatrix::from_fn(4, n, |i, j| xs[j + 1][i]);
@@ -48,12 +55,20 @@ fn fitted_eigenvalues(h: &[EngineState], every: usize, dt: f64) -> Vec<(f64, f64
 
 /// The complex pair with positive imaginary part.
 fn weave(eigs: &[(f64, f64)]) -> (f64, f64) {
-    *eigs.iter().filter(|e| e.1 > 0.1).max_by(|a, b| a.1.total_cmp(&b.1)).expect("weave")
+    *eigs
+        .iter()
+        .filter(|e| e.1 > 0.1)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("weave")
 }
 
 #[test]
 fn tms_preset_is_unsupported_and_names_the_field() {
-    let r = Engine::new(&presets::tms(), &EngineSettings::default(), &InitialState::default());
+    let r = Engine::new(
+        &presets::tms(),
+        &EngineSettings::default(),
+        &InitialState::default(),
+    );
     match r {
         Err(EngineError::Unsupported { field, value, why }) => {
             eprintln!("tms: {field} = {value}: {why}");
@@ -72,9 +87,15 @@ fn standing_bicycle_falls_like_the_exact_pendulum() {
     let (j, mgh) = (mp.txx, mp.total_mass * b.gravity * mp.height());
     let s = EngineSettings::default();
     let phi0 = 5f64.to_radians();
-    let init = InitialState { roll: phi0, ..Default::default() };
+    let init = InitialState {
+        roll: phi0,
+        ..Default::default()
+    };
     let mut e = Engine::new(&b, &s, &init).expect("engine");
-    e.set_steer(SteerInput::Angle { angle: 0.0, rate: 0.0 });
+    e.set_steer(SteerInput::Angle {
+        angle: 0.0,
+        rate: 0.0,
+    });
     // Reference: J phi'' = m g h sin(phi), RK4 at the engine's step.
     let f = |x: [f64; 2]| [x[1], mgh / j * x[0].sin()];
     let mut x = [phi0, 0.0];
@@ -125,8 +146,14 @@ fn lean_decays_at_5_m_s_and_lateral_slip_is_small() {
     let h = run(kick(5.0), s, 6.0, SteerInput::Free);
     let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
     let (re, im) = weave(&eigs);
-    let peak_early = h[..1500].iter().map(|s| s.roll_rate.abs()).fold(0.0, f64::max);
-    let peak_late = h[4500..].iter().map(|s| s.roll_rate.abs()).fold(0.0, f64::max);
+    let peak_early = h[..1500]
+        .iter()
+        .map(|s| s.roll_rate.abs())
+        .fold(0.0, f64::max);
+    let peak_late = h[4500..]
+        .iter()
+        .map(|s| s.roll_rate.abs())
+        .fold(0.0, f64::max);
     let rms = |f: &dyn Fn(&EngineState) -> f64| {
         (h.iter().map(|s| f(s).powi(2)).sum::<f64>() / h.len() as f64).sqrt()
     };
@@ -162,7 +189,15 @@ fn capsize_grows_slowly_at_7_m_s() {
 #[test]
 fn upright_without_kick_stays_upright_for_10_s() {
     let s = EngineSettings::default();
-    let h = run(InitialState { speed: 5.0, ..Default::default() }, s, 10.0, SteerInput::Free);
+    let h = run(
+        InitialState {
+            speed: 5.0,
+            ..Default::default()
+        },
+        s,
+        10.0,
+        SteerInput::Free,
+    );
     let max_roll = h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max);
     eprintln!("upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad");
     assert!(max_roll < 1e-6);
@@ -171,50 +206,118 @@ fn upright_without_kick_stays_upright_for_10_s() {
 #[test]
 fn free_rolling_conserves_energy() {
     let s = EngineSettings::default();
-    let h = run(kick(5.0), s, 10.5, SteerInput::Free);
-    // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm):
-    // measure the drift after it.
-    let e0 = h[500].energy;
-    let drift = h[500..].iter().map(|s| (s.energy - e0).abs()).fold(0.0, f64::max);
-    let per_minute = drift / e0 * 6.0;
+    let h = run(kick(5.0), s, 60.5, SteerInput::Free);
+    // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm, 0.08 J
+    // of potential energy): measure the drift over the full simulated minute after it.
+    let k = 500;
+    let e0 = h[k].energy;
+    let drift = h[k..]
+        .iter()
+        .map(|s| (s.energy - e0).abs())
+        .fold(0.0, f64::max);
+    let end = h.last().unwrap();
     eprintln!(
-        "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 10 s {drift:.3e} J = {per_minute:.2e} relative per minute (scaled x6)",
-        h[0].energy
+        "energy: E0 {e0:.4} J (settling from {:.4} J), max drift over 60 s {drift:.3e} J = {:.2e} relative; speed at 60.5 s {:.5} m/s",
+        h[0].energy,
+        drift / e0,
+        end.speed
     );
-    assert!(per_minute < 1e-5);
+    assert!(drift / e0 < 1e-5);
 }
 
-#[test]
-fn prescribed_steer_and_constant_wheel_speed_are_held() {
-    let s = EngineSettings { drive: Drive::ConstantRearWheelSpeed, ..Default::default() };
+/// Track 0.05 sin(2 pi t) rad for 1 s at 5 m/s with the rear wheel speed held; returns the RMS
+/// tracking error relative to the signal's RMS, the worst relative wheel-rate error and the
+/// roll history.
+fn track_sine(servo: SteerServo) -> (f64, f64, Vec<f64>) {
+    let s = EngineSettings {
+        drive: Drive::ConstantRearWheelSpeed,
+        steer_servo: servo,
+        ..Default::default()
+    };
     let b = presets::benchmark();
-    let init = InitialState { speed: 5.0, ..Default::default() };
+    let init = InitialState {
+        speed: 5.0,
+        ..Default::default()
+    };
     let mut e = Engine::new(&b, &s, &init).expect("engine");
     let omega0 = 5.0 / b.rear_wheel.radius;
     let w = 2.0 * std::f64::consts::PI;
     let (mut err2, mut sig2, mut worst_speed) = (0.0, 0.0, 0.0f64);
-    let n = 2000;
+    let mut roll = vec![];
+    // One period: the prescribed steer does not balance, so the bicycle capsizes after it.
+    let n = 1000;
     for _ in 0..n {
         let t = e.time() + s.dt;
         let angle = 0.05 * (w * t).sin();
-        e.set_steer(SteerInput::Angle { angle, rate: 0.05 * w * (w * t).cos() });
+        e.set_steer(SteerInput::Angle {
+            angle,
+            rate: 0.05 * w * (w * t).cos(),
+        });
         e.step().expect("step");
         let st = e.state();
         err2 += (st.steer - angle).powi(2);
         sig2 += angle.powi(2);
         worst_speed = worst_speed.max((st.rear_wheel_rate - omega0).abs() / omega0);
+        roll.push(st.roll);
     }
     let rel = (err2 / sig2).sqrt();
     eprintln!(
-        "steer tracking RMS error {:.4} % of the signal; rear wheel rate error max {:.2e} %; final steer torque {:.3} N m, drive torque {:.3} N m, roll {:.3} rad",
+        "steer tracking ({servo:?}) RMS error {:.4} % of the signal; rear wheel rate error max {:.2e} %; final steer torque {:.3} N m, drive torque {:.3} N m, roll {:.3} rad",
         100.0 * rel,
         100.0 * worst_speed,
         e.state().steer_torque,
         e.state().drive_torque,
         e.state().roll
     );
+    (rel, worst_speed, roll)
+}
+
+#[test]
+fn prescribed_steer_and_constant_wheel_speed_are_held() {
+    let (rel, worst_speed, roll) = track_sine(SteerServo::Implicit);
+    let (rel_k, worst_k, roll_k) = track_sine(SteerServo::Kinematic);
+    let droll = roll
+        .iter()
+        .zip(&roll_k)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "steer servos: implicit RMS error {:.4} %, kinematic {:.2e} %; wheel rate error {:.2e} / {:.2e} %; roll after 1 s {:.4} / {:.4} rad (max difference {droll:.4} rad)",
+        100.0 * rel,
+        100.0 * rel_k,
+        100.0 * worst_speed,
+        100.0 * worst_k,
+        roll.last().unwrap(),
+        roll_k.last().unwrap()
+    );
     assert!(rel < 1e-3);
     assert!(worst_speed < 1e-4);
+}
+
+#[test]
+fn measured_steer_torque_is_the_applied_torque() {
+    // The steer torque is measured from the front assembly's angular-momentum balance, so a
+    // known applied torque must come back out of it.
+    let b = presets::benchmark();
+    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    e.set_steer(SteerInput::Torque(0.5));
+    // The first step is skipped: in it the tyres load rapier's compliant contact from zero
+    // (normal force 71 N instead of 309 N) and the balance is off by about 1.7 N m.
+    e.step().expect("step");
+    let mut worst: f64 = 0.0;
+    for _ in 0..500 {
+        e.step().expect("step");
+        worst = worst.max((e.state().steer_torque - 0.5).abs());
+    }
+    let mut free = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    let mut worst_free: f64 = 0.0;
+    free.step().expect("step");
+    for _ in 0..500 {
+        free.step().expect("step");
+        worst_free = worst_free.max(free.state().steer_torque.abs());
+    }
+    eprintln!("measured steer torque: applied 0.5 N m, max error {worst:.2e} N m; free steer max {worst_free:.2e} N m");
+    assert!(worst < 0.01 && worst_free < 0.01);
 }
 
 #[test]
@@ -231,7 +334,10 @@ fn absurd_steer_torque_stops_with_a_non_finite_error() {
     }
     match result {
         Err(EngineError::NonFinite { time, state }) => {
-            eprintln!("absurd torque: stopped at t = {time} s: {}", &state[..state.len().min(200)]);
+            eprintln!(
+                "absurd torque: stopped at t = {time} s: {}",
+                &state[..state.len().min(200)]
+            );
             assert!(e.step().is_err(), "stays stopped");
         }
         other => panic!("expected NonFinite, got {other:?}"),
@@ -240,4 +346,138 @@ fn absurd_steer_torque_stops_with_a_non_finite_error() {
     let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
     e.set_steer(SteerInput::Torque(f64::NAN));
     assert!(matches!(e.step(), Err(EngineError::NonFinite { .. })));
+}
+
+#[test]
+fn initial_state_rolls_without_slip_and_matches_the_geometry() {
+    use bikecheck::bicycle::geometry::{pitch_for_contact, pose, Configuration, FrameGeometry};
+    let b = presets::benchmark();
+    let init = InitialState {
+        speed: 4.0,
+        roll: 0.1,
+        roll_rate: 0.3,
+        steer: 0.2,
+        steer_rate: -0.4,
+    };
+    for crown in [0.0, 0.02] {
+        let s = EngineSettings {
+            tyre_crown_radius: crown,
+            ..Default::default()
+        };
+        let e = Engine::new(&b, &s, &init).expect("engine");
+        let st = e.state();
+        let worst_slip = st
+            .rear_slip
+            .iter()
+            .chain(&st.front_slip)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        eprintln!(
+            "initial state (crown {crown} m): slip max {worst_slip:.1e} m/s, roll {:.6} steer {:.6} rates {:.6} {:.6}, speed {:.6}, yaw rate {:.5} rad/s, contact heights {:.1e} {:.1e} m",
+            st.roll, st.steer, st.roll_rate, st.steer_rate, st.speed, st.yaw_rate, st.rear_contact[2], st.front_contact[2]
+        );
+        assert!(worst_slip < 1e-10);
+        for (got, want) in [
+            (st.roll, init.roll),
+            (st.steer, init.steer),
+            (st.roll_rate, init.roll_rate),
+            (st.steer_rate, init.steer_rate),
+            (st.speed, init.speed),
+            (st.rear_contact[2], 0.0),
+            (st.front_contact[2], 0.0),
+        ] {
+            assert!((got - want).abs() < 1e-10, "{got} vs {want}");
+        }
+        // Turning right (steer > 0) at speed turns the heading right.
+        assert!(st.yaw_rate > 0.0);
+        if crown == 0.0 {
+            // The multibody is placed exactly where geometry::pose puts the bicycle.
+            let geo = FrameGeometry::of(&b);
+            let pitch = pitch_for_contact(&geo, init.roll, init.steer).expect("contact");
+            let q = Configuration {
+                roll: init.roll,
+                steer: init.steer,
+                pitch,
+                ..Default::default()
+            };
+            let want = pose(&geo, &q);
+            let got = e.pose();
+            for (g, w) in [
+                (got.rear_frame, want.rear_frame),
+                (got.front_frame, want.front_frame),
+            ] {
+                assert!((g.translation.vector - w.translation.vector).norm() < 1e-12);
+                assert!(g.rotation.angle_to(&w.rotation) < 1e-12);
+            }
+            assert!((got.front_contact - want.front_contact).norm() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn toroidal_tyre_rolls_and_stays_self_stable_at_5_m_s() {
+    let s = EngineSettings {
+        tyre_crown_radius: 0.02,
+        ..Default::default()
+    };
+    let h = run(kick(5.0), s, 6.0, SteerInput::Free);
+    let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
+    let (re, im) = weave(&eigs);
+    let late = h[4500..]
+        .iter()
+        .map(|s| s.roll_rate.abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "crown 20 mm at 5 m/s: weave {re:.4} +- {im:.4} i; late roll-rate peak {late:.5} rad/s"
+    );
+    assert!(re < 0.0 && late < 0.01);
+}
+
+/// Accuracy and cost against the number of substeps (run with --ignored --nocapture).
+#[test]
+#[ignore]
+fn substep_study() {
+    for (dt, sub) in [
+        (1e-3, 1),
+        (1e-3, 2),
+        (1e-3, 4),
+        (1e-3, 8),
+        (2e-3, 4),
+        (5e-4, 4),
+    ] {
+        let s = EngineSettings {
+            dt,
+            substeps: sub,
+            ..Default::default()
+        };
+        let t0 = std::time::Instant::now();
+        let h3 = run(kick(3.0), s, 1.5, SteerInput::Free);
+        let el = t0.elapsed().as_secs_f64() / h3.len() as f64;
+        let e3 = weave(&fitted_eigenvalues(&h3, (0.01 / dt) as usize, dt));
+        let h5 = run(kick(5.0), s, 3.0, SteerInput::Free);
+        let e5 = weave(&fitted_eigenvalues(&h5, (0.01 / dt) as usize, dt));
+        let k = (0.5 / dt) as usize;
+        let drift = h5[k..]
+            .iter()
+            .map(|x| (x.energy - h5[k].energy).abs())
+            .fold(0.0, f64::max)
+            / h5[k].energy;
+        eprintln!("dt {dt:e} x{sub}: {:.1} us/step; weave3 {:.4}+{:.4}i (err {:.3} %), weave5 {:.4}+{:.4}i, energy drift 2.5 s {:.2e}",
+            el * 1e6, e3.0, e3.1, 100.0 * (e3.1 - 2.31582447384325).abs() / 2.31582447384325, e5.0, e5.1, drift);
+    }
+}
+
+#[test]
+fn huang_preset_runs() {
+    // Vertical steer axis, zero trail, light wheels: not self-stable, but it must simulate.
+    let b = presets::huang();
+    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    for _ in 0..1000 {
+        e.step().expect("step");
+    }
+    let st = e.state();
+    eprintln!(
+        "huang after 1 s: roll {:.4} steer {:.4} speed {:.4}",
+        st.roll, st.steer, st.speed
+    );
+    assert!(st.speed > 4.9 && st.constraint_error < 1e-9);
 }

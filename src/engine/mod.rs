@@ -15,6 +15,10 @@
 //! public angle is in the benchmark convention: roll positive = lean right, steer positive =
 //! steer right, yaw positive = heading turned right.
 //!
+//! Inputs: a steer servo or torque ([`SteerInput`]) and an optional rear-wheel speed servo
+//! ([`Drive`]). The torques reported in [`EngineState`] are *measured* from the angular-momentum
+//! balance of the driven bodies, not echoed from the inputs.
+//!
 //! Submodules: `build` (scene and initial state), [`contact`] (tyre geometry and the contact
 //! hook), `measure` (state read-out), `convert` (nalgebra <-> glam).
 
@@ -43,6 +47,24 @@ pub struct EngineSettings {
     pub tyre_crown_radius: f64,
     /// Rear-wheel drive.
     pub drive: Drive,
+    /// How [`SteerInput::Angle`] is realised.
+    pub steer_servo: SteerServo,
+}
+
+/// How a prescribed steer angle is realised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SteerServo {
+    /// An implicit spring-damper on the steer joint (rapier joint spring and damping,
+    /// backward Euler) of bandwidth [`SERVO_BANDWIDTH`], critically damped on the joint's
+    /// apparent inertia, with the target rate fed forward. The servo torque acts on both
+    /// bodies, so the rest of the bicycle feels the steering's inertial reaction.
+    #[default]
+    Implicit,
+    /// The steer joint made a rapier *kinematic* coordinate whose velocity is set each step to
+    /// reach the target angle exactly at the step's end. rapier removes kinematic coordinates
+    /// from the mass matrix, so the inertial coupling of the prescribed steer acceleration on
+    /// the other coordinates is lost: kept for comparison only.
+    Kinematic,
 }
 
 impl Default for EngineSettings {
@@ -53,6 +75,7 @@ impl Default for EngineSettings {
             friction: 1.0,
             tyre_crown_radius: 0.0,
             drive: Drive::Free,
+            steer_servo: SteerServo::Implicit,
         }
     }
 }
@@ -110,7 +133,7 @@ pub enum SteerInput {
 /// Bandwidth of the steer and drive servos, rad/s. Both are implicit (rapier's joint springs
 /// and damping are backward Euler), so a bandwidth near 1/substep is stable; it only sets how
 /// stiffly the target is held.
-pub const SERVO_BANDWIDTH: f64 = 2000.0;
+pub const SERVO_BANDWIDTH: f64 = 4.0e4;
 
 /// State of the bicycle after a step. Angles public convention; vectors in the world frame
 /// (x forward, y left, z up) unless said otherwise.
@@ -157,10 +180,13 @@ pub struct EngineState {
     pub rear_friction: [f64; 2],
     /// Friction force on the front tyre, N, as `rear_friction`.
     pub front_friction: [f64; 2],
-    /// Steer torque applied by the steer input over the last step, N m, public sign (for
-    /// [`SteerInput::Angle`] the servo's torque evaluated at the end of the step).
+    /// Steer torque applied by the steer input over the last step (its average), N m, public
+    /// sign. Measured, not taken from the input: the angular-momentum balance of the front
+    /// frame and wheel about the steer axis (Euler's law about a moving point), minus gravity
+    /// and the front tyre's ground impulse; the joint reaction has no moment about its axis.
     pub steer_torque: f64,
-    /// Drive torque on the rear wheel about its axle (positive drives forward), N m.
+    /// Drive torque on the rear wheel about its axle over the last step (its average; positive
+    /// drives forward), N m, measured like `steer_torque` from the rear wheel's balance.
     pub drive_torque: f64,
     /// Kinetic + gravitational potential energy (zero at z = 0), J.
     pub energy: f64,
@@ -304,12 +330,28 @@ impl Engine {
         if let Err(bad) = self.apply_controls() {
             return Err(self.fail(bad));
         }
+        let before = measure::body_states(&self.scene).map(|s| {
+            (
+                measure::steer_balance(&self.scene, &s),
+                measure::drive_balance(&self.scene, &s),
+            )
+        });
         self.scene.world.step_with_events(&self.scene.hook, &());
         self.time += self.settings.dt;
         if !self.scene.world.quarantine().is_empty() {
             return Err(self.fail("a body's pose or velocity (rapier quarantined it)".into()));
         }
-        self.update_torques();
+        if let (Some((steer0, drive0)), Some(s)) = (before, measure::body_states(&self.scene)) {
+            let dt = self.settings.dt;
+            let impulse =
+                |k: usize| measure::ground_force(&self.scene, self.scene.tyres[k], dt) * dt;
+            let steer1 = measure::steer_balance(&self.scene, &s);
+            let drive1 = measure::drive_balance(&self.scene, &s);
+            // The balance gives the torque about the upward axis; public steer torque is
+            // positive to the right, about the downward axis.
+            self.steer_torque = -measure::motor_torque(&steer0, &steer1, &impulse(1), dt);
+            self.drive_torque = measure::motor_torque(&drive0, &drive1, &impulse(0), dt);
+        }
         match self.measure() {
             Ok(state) => {
                 self.last = state;
@@ -374,6 +416,11 @@ impl Engine {
         let (k, c) = self.steer_gains;
         // Generalised force on the steer joint coordinate (about +e, = -public steer) fed
         // forward, and the spring's rest position (joint coordinate).
+        let q_steer = measure::multibody(&self.scene)
+            .and_then(|mb| mb.link(self.scene.links[FRONT_FRAME]))
+            .map(|l| l.joint.coords()[3])
+            .ok_or("steer link missing")?;
+        let mut kinematic_rate = None;
         let (steer_k, steer_c, steer_rest, steer_ff) = match self.steer_input {
             SteerInput::Free => (0.0, 0.0, 0.0, 0.0),
             SteerInput::Torque(t) => {
@@ -386,7 +433,12 @@ impl Engine {
                 if !(angle.is_finite() && rate.is_finite()) {
                     return Err(format!("steer angle input {angle}, rate {rate}"));
                 }
-                (k, c, -angle, c * -rate)
+                if self.settings.steer_servo == SteerServo::Kinematic {
+                    kinematic_rate = Some((-angle - q_steer) / self.settings.dt);
+                    (0.0, 0.0, 0.0, 0.0)
+                } else {
+                    (k, c, -angle, c * -rate)
+                }
             }
         };
         let (drive_c, drive_ff) = match self.drive {
@@ -409,6 +461,10 @@ impl Engine {
         if let Some(link) = mb.link_mut(links[FRONT_FRAME]) {
             // Index 3 = the first angular axis of the joint frame: the revolute's axis.
             link.joint.set_spring(3, steer_k, steer_rest);
+            link.joint.kinematic = kinematic_rate.is_some();
+        }
+        if let Some(rate) = kinematic_rate {
+            mb.generalized_velocity_mut()[dofs.steer] = rate;
         }
         let b = self.scene.bodies;
         let pairs = [
@@ -431,33 +487,6 @@ impl Engine {
             rb.add_torque(convert::vec_to_g(&(-axle * drive_ff)), false);
         }
         Ok(())
-    }
-
-    /// Torques the inputs applied over the step just taken, public signs.
-    fn update_torques(&mut self) {
-        let Some(mb) = measure::multibody(&self.scene) else {
-            return;
-        };
-        let qd = mb.generalized_velocity();
-        let dofs = self.scene.dofs;
-        let q_steer = mb
-            .link(self.scene.links[FRONT_FRAME])
-            .map(|l| l.joint.coords()[3])
-            .unwrap_or(f64::NAN);
-        let (k, c) = self.steer_gains;
-        self.steer_torque = match self.steer_input {
-            SteerInput::Free => 0.0,
-            SteerInput::Torque(t) => t,
-            SteerInput::Angle { angle, rate } => {
-                // Joint-coordinate servo torque at the end of the step, back to public sign.
-                let tau = -k * (q_steer + angle) - c * (qd[dofs.steer] + rate);
-                -tau
-            }
-        };
-        self.drive_torque = match self.drive {
-            Some((c, omega)) => c * (omega - qd[dofs.rear_spin]),
-            None => 0.0,
-        };
     }
 
     /// Read the state; on a non-finite or diverged quantity, say which.
@@ -494,12 +523,8 @@ impl Engine {
         let rates = measure::euler_rates(&p.rear_frame.rotation, &s[REAR_FRAME].w);
         let hub_r = Point3::from(p.rear_frame.translation.vector);
         let v_hub = s[REAR_FRAME].velocity_at(&hub_r);
-        let speed = measure::rear_contact_speed(
-            &p.rear_frame.rotation,
-            &v_hub,
-            &rates,
-            m.tyres[0].radius - m.tyres[0].crown,
-        );
+        let speed =
+            measure::rear_contact_speed(&v_hub, &rates, m.tyres[0].radius - m.tyres[0].crown);
         let q_steer = mb
             .link(scene.links[FRONT_FRAME])
             .map(|l| l.joint.coords()[3]);
