@@ -5,13 +5,16 @@
 //! and steer plots and a tab group with the error plot first and every other plot group
 //! (`plot/<group>/...`) after it. The time panel shows `sim_time`.
 
-use super::TIMELINE;
+use super::{RecordError, TIMELINE};
 use crate::trace::RunTrace;
 use rerun::blueprint::components::{LoopMode, PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial3DView, Tabs,
-    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+    Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
+use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
+use rerun::log::LogMsg;
+use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, StoreKind};
 
 /// Entity path of the 3D scene root.
 pub const WORLD: &str = "world";
@@ -51,9 +54,21 @@ fn title(group: &str) -> String {
     }
 }
 
-/// The layout for `trace`: only plot groups that exist get a view, so an analytic-only run or a
-/// run without error series has no empty plots.
-pub fn layout(trace: &RunTrace, playback: Playback) -> Blueprint {
+/// Where the 3D camera starts and what it follows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    /// Eye position, world, m.
+    pub position: [f32; 3],
+    /// Point looked at (and orbited), world, m.
+    pub look_target: [f32; 3],
+    /// Entity the camera follows as it moves (the engine's rear frame).
+    pub tracking: Option<String>,
+}
+
+/// The layout for `trace`, and the blueprint path of its 3D view (to attach camera settings
+/// to). Only plot groups that exist get a view, so an analytic-only run or a run without error
+/// series has no empty plots.
+pub fn layout(trace: &RunTrace, playback: Playback) -> (Blueprint, Option<EntityPath>) {
     // Plot groups in order of first appearance; paths outside `plot/<group>/` go to "Other".
     let mut groups: Vec<&str> = Vec::new();
     let mut others: Vec<String> = Vec::new();
@@ -109,11 +124,12 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> Blueprint {
             .with_origin(format!("{DOC}/settings"))
             .into(),
     ];
-    let left = Vertical::new([
-        Spatial3DView::new("Bicycle").with_origin(WORLD).into(),
-        Tabs::new(texts).into(),
-    ])
-    .with_row_shares([3.0, 1.0]);
+    let view3d: ContainerLike = Spatial3DView::new("Bicycle").with_origin(WORLD).into();
+    let view3d_path = match &view3d {
+        ContainerLike::View(v) => Some(v.blueprint_path()),
+        _ => None,
+    };
+    let left = Vertical::new([view3d, Tabs::new(texts).into()]).with_row_shares([3.0, 1.0]);
 
     let root: ContainerLike = if right.is_empty() {
         left.into()
@@ -127,7 +143,7 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> Blueprint {
         Playback::Play => PlayState::Playing,
         Playback::Follow => PlayState::Following,
     };
-    Blueprint::new(root)
+    let blueprint = Blueprint::new(root)
         .with_auto_layout(false)
         .with_auto_views(false)
         // The views above are the point of the layout; the side panels would take a third of a
@@ -136,10 +152,84 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> Blueprint {
         .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
         .with_time_panel(
             TimePanel::new()
+                // Collapsed = the play bar and time slider only: the streams tree would take a
+                // fifth of the window for little use here.
+                .with_state(PanelState::Collapsed)
                 .with_timeline(TIMELINE)
                 .with_play_state(play_state)
                 .with_loop_mode(LoopMode::Off),
-        )
+        );
+    (blueprint, view3d_path)
+}
+
+/// Sends the layout of `trace` through `rec`, activated at once, with the 3D view's camera set
+/// to `camera`.
+///
+/// The SDK's [`Blueprint`] builder cannot set view properties such as the 3D eye, so the
+/// blueprint is first built into a memory stream, the eye-controls row is added to that same
+/// blueprint store, and the lot is forwarded to `rec`, activation command last (the viewer
+/// activates a blueprint only once it is complete).
+pub fn send(
+    rec: &RecordingStream,
+    app_id: rerun::ApplicationId,
+    trace: &RunTrace,
+    playback: Playback,
+    camera: Option<&Camera>,
+) -> Result<(), RecordError> {
+    let (blueprint, view3d) = layout(trace, playback);
+    let (mem, storage) = RecordingStreamBuilder::new(app_id)
+        .send_properties(false)
+        .memory()?;
+    blueprint.send(
+        &mem,
+        BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        },
+    )?;
+    mem.flush_blocking()
+        .map_err(|e| RecordError::Rerun(e.to_string()))?;
+    let mut msgs = Vec::new();
+    let mut activation = None;
+    for msg in storage.take() {
+        match msg {
+            LogMsg::BlueprintActivationCommand(cmd) => activation = Some(cmd),
+            m if m.store_id().kind() == StoreKind::Blueprint => msgs.push(m),
+            _ => {} // the memory stream's own recording store
+        }
+    }
+    let Some(activation) = activation else {
+        return Err(RecordError::Rerun(
+            "the blueprint builder sent no activation".into(),
+        ));
+    };
+    if let (Some(camera), Some(view3d)) = (camera, view3d) {
+        let (extra, extra_storage) =
+            RecordingStreamBuilder::from_store_id(&activation.blueprint_id)
+                .send_properties(false)
+                .memory()?;
+        // Blueprint rows live on the "blueprint" timeline at 0, as the SDK's own do.
+        extra.set_time_sequence("blueprint", 0);
+        let mut eye = EyeControls3D::new()
+            .with_position(camera.position)
+            .with_look_target(camera.look_target)
+            .with_eye_up([0.0, 0.0, 1.0]);
+        if let Some(t) = &camera.tracking {
+            eye = eye.with_tracking_entity(t.as_str());
+        }
+        extra.log(format!("{view3d}/EyeControls3D"), &eye)?;
+        extra
+            .flush_blocking()
+            .map_err(|e| RecordError::Rerun(e.to_string()))?;
+        msgs.extend(
+            extra_storage
+                .take()
+                .into_iter()
+                .filter(|m| matches!(m, LogMsg::ArrowMsg(..))),
+        );
+    }
+    rec.send_blueprint(msgs, activation);
+    Ok(())
 }
 
 #[cfg(test)]

@@ -376,12 +376,15 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
     };
     let app_id = rerun::ApplicationId::try_from(app_id.clone())
         .map_err(|e| RecordError::Rerun(format!("application id {app_id:?}: {e}")))?;
-    let builder = RecordingStreamBuilder::new(app_id)
+    let builder = RecordingStreamBuilder::new(app_id.clone())
         // The caller asked for a recording: the `RERUN=off` environment switch must not
         // silently turn it into nothing.
         .enabled(true)
-        .recording_name(trace.scene_name.clone())
-        .with_blueprint(blueprint::layout(trace, playback));
+        .recording_name(trace.scene_name.clone());
+    let camera = camera_for(trace);
+    let send_blueprint = |rec: &RecordingStream| {
+        blueprint::send(rec, app_id.clone(), trace, playback, camera.as_ref())
+    };
 
     let mut summary = RecordSummary {
         file: None,
@@ -396,6 +399,7 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
         Sink::File(path) => {
             check_output_path(path)?;
             let pending = PendingFile::create(path, builder)?;
+            send_blueprint(pending.stream()?)?;
             summary.notes = log_run(pending.stream()?, trace, &plan)?;
             summary.file_bytes = Some(pending.commit()?);
             summary.file = Some(path.clone());
@@ -410,6 +414,7 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
             let stream = builder
                 .spawn()
                 .map_err(|e| RecordError::Viewer(format!("cannot start the viewer: {e}")))?;
+            send_blueprint(&stream)?;
             summary.notes = log_run(&stream, trace, &plan)?;
             stream
                 .flush_with_timeout(VIEWER_FLUSH_TIMEOUT)
@@ -422,6 +427,7 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
             let stream = builder.connect_grpc_opts(url.clone()).map_err(|e| {
                 RecordError::Viewer(format!("cannot connect to a viewer at {url}: {e}"))
             })?;
+            send_blueprint(&stream)?;
             summary.notes = log_run(&stream, trace, &plan)?;
             stream.flush_with_timeout(VIEWER_FLUSH_TIMEOUT).map_err(|e| {
                 RecordError::Viewer(format!(
@@ -432,6 +438,53 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
     }
     summary.elapsed = start.elapsed();
     Ok(summary)
+}
+
+/// The 3D camera: behind and to the right of the bicycle's start, above the rider, following
+/// the engine's rear frame so the bicycle stays the size of a bicycle on screen however far it
+/// rides. Without engine poses, the first ghost is followed.
+fn camera_for(trace: &RunTrace) -> Option<blueprint::Camera> {
+    let (poses, entity) = if !trace.engine_poses.is_empty() {
+        (
+            &trace.engine_poses,
+            format!("/{}/engine/rear_frame/tubes", blueprint::WORLD),
+        )
+    } else {
+        let (name, poses) = trace.ghost_poses.first()?;
+        (
+            poses,
+            format!(
+                "/{}/ghost/{}/rear_frame/tubes",
+                blueprint::WORLD,
+                path_part(name)
+            ),
+        )
+    };
+    let start = poses.iter().find(|p| {
+        p.rear_frame
+            .translation
+            .vector
+            .iter()
+            .all(|c| c.is_finite())
+    })?;
+    let hub = start.rear_frame.translation.vector;
+    // Look at the middle of the bicycle, from 4 m behind-right and 2.5 m up, in the bicycle's
+    // initial heading.
+    let fwd = start.rear_frame.rotation * nalgebra::Vector3::x();
+    let fwd = nalgebra::Vector3::new(fwd.x, fwd.y, 0.0)
+        .try_normalize(1e-9)
+        .unwrap_or(nalgebra::Vector3::x());
+    let right = nalgebra::Vector3::new(fwd.y, -fwd.x, 0.0);
+    let w = trace.bicycle.wheelbase.abs().clamp(0.3, 5.0);
+    let target = hub + fwd * (0.5 * w) + nalgebra::Vector3::new(0.0, 0.0, 0.3);
+    let eye =
+        target - fwd * (2.5 * w) + right * (3.0 * w) + nalgebra::Vector3::new(0.0, 0.0, 1.8 * w);
+    let f = |v: nalgebra::Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+    Some(blueprint::Camera {
+        position: f(eye),
+        look_target: f(target),
+        tracking: Some(entity),
+    })
 }
 
 /// A viewer URL from what the user typed: empty is rerun's default, `host:port` gets the
@@ -588,8 +641,7 @@ fn log_run(
             path.as_str(),
             &Points3D::update_fields()
                 .with_radii([0.05])
-                .with_colors([Color::from_rgb(255, 215, 0)])
-                .with_labels(["mass centre"]),
+                .with_colors([Color::from_rgb(255, 215, 0)]),
         )?;
         plan.send(
             rec,
