@@ -204,6 +204,7 @@ fn run_engine(
             DriveSpec::Free => engine::Drive::Free,
             DriveSpec::ConstantRearWheelSpeed => engine::Drive::ConstantRearWheelSpeed,
         },
+        ..EngineSettings::default()
     };
     let i = &sc.initial;
     let init = engine::InitialState { speed: i.speed, roll: i.roll, roll_rate: i.roll_rate, steer: i.steer, steer_rate: i.steer_rate };
