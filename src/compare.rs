@@ -18,22 +18,41 @@ pub struct StateMetrics {
 
 /// Root mean square of the finite values of `x` (NaN if none).
 pub fn rms(x: &[f64]) -> f64 {
-    let (sum, n) = x.iter().filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
-    if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() }
+    let (sum, n) = x
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    }
 }
 
 /// Compare `model` to `reference` sample by sample over their common length.
 pub fn compare(time: &[f64], reference: &[f64], model: &[f64], tolerance: f64) -> StateMetrics {
     let n = time.len().min(reference.len()).min(model.len());
     let err: Vec<f64> = (0..n).map(|k| model[k] - reference[k]).collect();
-    let max_error = err.iter().fold(0.0f64, |m, e| if e.is_finite() { m.max(e.abs()) } else { f64::INFINITY });
-    let divergence_time = (0..n).find(|&k| !(err[k].abs() <= tolerance)).map(|k| time[k]);
+    let max_error = err.iter().fold(0.0f64, |m, e| {
+        if e.is_finite() {
+            m.max(e.abs())
+        } else {
+            f64::INFINITY
+        }
+    });
+    let divergence_time = (0..n)
+        .find(|&k| !(err[k].abs() <= tolerance))
+        .map(|k| time[k]);
     let rms_error = rms(&err);
     let scale = rms(&reference[..n]);
     StateMetrics {
         rms_error,
         max_error,
-        relative_rms: if scale > 0.0 { rms_error / scale } else { f64::NAN },
+        relative_rms: if scale > 0.0 {
+            rms_error / scale
+        } else {
+            f64::NAN
+        },
         divergence_time,
     }
 }
@@ -56,10 +75,17 @@ pub struct Residual {
 /// Residual of an equation whose terms are given per sample.
 pub fn residual<const K: usize>(terms: &[[f64; K]]) -> Residual {
     let values: Vec<f64> = terms.iter().map(|t| t.iter().sum()).collect();
-    let term_rms: Vec<f64> = (0..K).map(|i| rms(&terms.iter().map(|t| t[i]).collect::<Vec<_>>())).collect();
+    let term_rms: Vec<f64> = (0..K)
+        .map(|i| rms(&terms.iter().map(|t| t[i]).collect::<Vec<_>>()))
+        .collect();
     let largest = term_rms.iter().cloned().fold(0.0f64, f64::max);
     let r = rms(&values);
-    Residual { relative_rms: if largest > 0.0 { r / largest } else { f64::NAN }, rms: r, term_rms, values }
+    Residual {
+        relative_rms: if largest > 0.0 { r / largest } else { f64::NAN },
+        rms: r,
+        term_rms,
+        values,
+    }
 }
 
 /// Central differences of `x` sampled every `dt` (one-sided at the ends).
@@ -83,7 +109,10 @@ mod tests {
     fn metrics_of_a_known_offset() {
         let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.1).collect();
         let r: Vec<f64> = t.iter().map(|t| t.sin()).collect();
-        let m: Vec<f64> = t.iter().map(|&t| t.sin() + if t >= 5.0 { 0.2 } else { 0.0 }).collect();
+        let m: Vec<f64> = t
+            .iter()
+            .map(|&t| t.sin() + if t >= 5.0 { 0.2 } else { 0.0 })
+            .collect();
         let s = compare(&t, &r, &m, 0.1);
         assert!((s.max_error - 0.2).abs() < 1e-12);
         assert_eq!(s.divergence_time, Some(t[50]));

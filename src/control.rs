@@ -75,7 +75,12 @@ pub struct DesignError(pub String);
 /// Pole placement on Huang's eq (17) with steer = kp roll + kd roll_rate (filter ignored):
 /// `I roll'' + (m v^2 h kd / b) roll' + (m v^2 h kp / b - m g h) roll = 0` matched to
 /// `s^2 + 2 zeta wn s + wn^2`.
-pub fn design_on_huang(p: &HuangParameters, speed: f64, wn: f64, zeta: f64) -> Result<PdGains, DesignError> {
+pub fn design_on_huang(
+    p: &HuangParameters,
+    speed: f64,
+    wn: f64,
+    zeta: f64,
+) -> Result<PdGains, DesignError> {
     let gain = p.m * speed * speed * p.h / p.b;
     if gain <= 0.0 {
         return Err(DesignError(format!("needs a speed > 0 (got {speed} m/s)")));
@@ -89,7 +94,12 @@ pub fn design_on_huang(p: &HuangParameters, speed: f64, wn: f64, zeta: f64) -> R
 /// Pole placement on Astrom's model with steer = kp roll + kd roll_rate (filter ignored):
 /// `(J + D v kd / b) s^2 + (D v kp / b + m v^2 h kd / b) s + (m v^2 h kp / b - m g h) = 0`
 /// matched to `alpha (s^2 + 2 zeta wn s + wn^2)`; linear in (kp, kd).
-pub fn design_on_astrom(p: &AstromParameters, speed: f64, wn: f64, zeta: f64) -> Result<PdGains, DesignError> {
+pub fn design_on_astrom(
+    p: &AstromParameters,
+    speed: f64,
+    wn: f64,
+    zeta: f64,
+) -> Result<PdGains, DesignError> {
     let v = speed;
     if v <= 0.0 {
         return Err(DesignError(format!("needs a speed > 0 (got {v} m/s)")));
@@ -102,11 +112,18 @@ pub fn design_on_astrom(p: &AstromParameters, speed: f64, wn: f64, zeta: f64) ->
     let (a21, a22, b2) = (c2, -wn * wn * c1, wn * wn * p.j + p.m * p.g * p.h);
     let det = a11 * a22 - a12 * a21;
     if det.abs() < 1e-12 {
-        return Err(DesignError("pole placement on Astrom's model is singular here".into()));
+        return Err(DesignError(
+            "pole placement on Astrom's model is singular here".into(),
+        ));
     }
-    let gains = PdGains { kp: (b1 * a22 - a12 * b2) / det, kd: (a11 * b2 - a21 * b1) / det };
+    let gains = PdGains {
+        kp: (b1 * a22 - a12 * b2) / det,
+        kd: (a11 * b2 - a21 * b1) / det,
+    };
     if p.j + c1 * gains.kd <= 0.0 {
-        return Err(DesignError("the designed gains make the closed loop improper".into()));
+        return Err(DesignError(
+            "the designed gains make the closed loop improper".into(),
+        ));
     }
     Ok(gains)
 }

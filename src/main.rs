@@ -97,11 +97,19 @@ struct RunArgs {
 
 fn parse_speeds(s: &str) -> Result<Vec<f64>> {
     let parts: Vec<&str> = s.split(':').collect();
-    let bad = || anyhow::anyhow!("--speeds '{s}': expected START:STOP:STEP in m/s with STEP > 0, e.g. 0:10:0.01");
+    let bad = || {
+        anyhow::anyhow!(
+            "--speeds '{s}': expected START:STOP:STEP in m/s with STEP > 0, e.g. 0:10:0.01"
+        )
+    };
     if parts.len() != 3 {
         return Err(bad());
     }
-    let nums: Vec<f64> = parts.iter().map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let nums: Vec<f64> = parts
+        .iter()
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
     let (a, b, h) = (nums[0], nums[1], nums[2]);
     if !(a.is_finite() && b.is_finite() && h.is_finite() && h > 0.0 && b >= a) {
         return Err(bad());
@@ -117,7 +125,8 @@ fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>
     let b = params_file::resolve(bicycle)?;
     let speeds = parse_speeds(speeds)?;
     if let Some(p) = &plot_path {
-        report::check_writable(p).with_context(|| format!("--plot {}: cannot write there", p.display()))?;
+        report::check_writable(p)
+            .with_context(|| format!("--plot {}: cannot write there", p.display()))?;
     }
     let rep = EigenReport::new(&b, &speeds)?;
     if json {
@@ -169,7 +178,10 @@ fn cmd_scenes() -> Result<()> {
 }
 
 fn cmd_run(args: RunArgs) -> Result<i32> {
-    let spec = args.scene.clone().unwrap_or_else(|| scene::EMBEDDED[0].0.to_string());
+    let spec = args
+        .scene
+        .clone()
+        .unwrap_or_else(|| scene::EMBEDDED[0].0.to_string());
     let loaded = LoadedScene::load(&spec)?;
     let sink = if args.no_rrd {
         None
@@ -178,21 +190,32 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     } else if let Some(addr) = &args.connect {
         Some(Sink::Connect(addr.clone()))
     } else {
-        Some(Sink::File(args.rrd.clone().unwrap_or_else(|| PathBuf::from(format!("bikecheck-{}.rrd", loaded.scene.name)))))
+        Some(Sink::File(args.rrd.clone().unwrap_or_else(|| {
+            PathBuf::from(format!("bikecheck-{}.rrd", loaded.scene.name))
+        })))
     };
     // Fail before the run on any unwritable output.
     if let Some(Sink::File(p)) = &sink {
         record::check_output_path(p)?;
     }
     for p in [&args.csv, &args.json].into_iter().flatten() {
-        report::check_writable(p).with_context(|| format!("{}: cannot write there", p.display()))?;
+        report::check_writable(p)
+            .with_context(|| format!("{}: cannot write there", p.display()))?;
     }
-    let opts = RunOptions { duration: args.duration, dt: args.dt, analytic_only: args.analytic_only, progress: true };
+    let opts = RunOptions {
+        duration: args.duration,
+        dt: args.dt,
+        analytic_only: args.analytic_only,
+        progress: true,
+    };
     let out = run::run(&loaded, &opts)?;
     print!("{}", report::summary_table(&out));
     let mut wrote = Vec::new();
     if let Some(p) = &args.json {
-        report::write_atomic(p, serde_json::to_string_pretty(&report::to_json(&out))?.as_bytes())?;
+        report::write_atomic(
+            p,
+            serde_json::to_string_pretty(&report::to_json(&out))?.as_bytes(),
+        )?;
         wrote.push(format!("summary JSON    {}", p.display()));
     }
     if let Some(p) = &args.csv {
@@ -228,7 +251,12 @@ fn main() {
     let result = match cli.command {
         None => cmd_run(RunArgs::default()),
         Some(Command::Run(a)) => cmd_run(a),
-        Some(Command::Eigen { bicycle, speeds, json, plot }) => cmd_eigen(&bicycle, &speeds, json, plot).map(|_| 0),
+        Some(Command::Eigen {
+            bicycle,
+            speeds,
+            json,
+            plot,
+        }) => cmd_eigen(&bicycle, &speeds, json, plot).map(|_| 0),
         Some(Command::Bicycle { bicycle, json }) => cmd_bicycle(&bicycle, json).map(|_| 0),
         Some(Command::Scenes) => cmd_scenes().map(|_| 0),
     };

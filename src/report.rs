@@ -28,9 +28,17 @@ pub struct EngineFigures {
 pub fn engine_figures(out: &RunOutput) -> Option<EngineFigures> {
     let e = out.engine.as_ref()?;
     let e0 = e.states.first().map_or(0.0, |s| s.energy);
-    let slips: Vec<f64> = e.states.iter().flat_map(|s| [s.rear_slip[0], s.front_slip[0]]).collect();
+    let slips: Vec<f64> = e
+        .states
+        .iter()
+        .flat_map(|s| [s.rear_slip[0], s.front_slip[0]])
+        .collect();
     let max_slip = slips.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let energy_drift = e.states.iter().fold(0.0f64, |m, s| m.max((s.energy - e0).abs())) / e0.abs().max(1e-300);
+    let energy_drift = e
+        .states
+        .iter()
+        .fold(0.0f64, |m, s| m.max((s.energy - e0).abs()))
+        / e0.abs().max(1e-300);
     let track: Vec<f64> = e
         .states
         .iter()
@@ -49,11 +57,16 @@ pub fn engine_figures(out: &RunOutput) -> Option<EngineFigures> {
 }
 
 fn opt(v: Option<f64>) -> Value {
-    v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x))
+    v.filter(|x| x.is_finite())
+        .map_or(Value::Null, |x| json!(x))
 }
 
 fn num(v: f64) -> Value {
-    if v.is_finite() { json!(v) } else { Value::Null }
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
 }
 
 /// The JSON summary (shape documented in the README).
@@ -80,7 +93,10 @@ pub fn to_json(out: &RunOutput) -> Value {
                 }),
             );
         }
-        models.insert(m.name.clone(), json!({ "drive": m.drive.name(), "note": m.note, "states": states }));
+        models.insert(
+            m.name.clone(),
+            json!({ "drive": m.drive.name(), "note": m.note, "states": states }),
+        );
     }
     let residuals = out.residuals.as_ref().map_or(Value::Null, |r| {
         let one = |x: &compare::Residual| json!({ "relative_rms": num(x.relative_rms), "rms": num(x.rms), "term_rms": x.term_rms });
@@ -107,8 +123,14 @@ pub fn to_json(out: &RunOutput) -> Value {
 pub fn summary_table(out: &RunOutput) -> String {
     let mut s = String::new();
     let sc = &out.scene.scene;
-    s.push_str(&format!("scene {} ({}): {}\n", sc.name, out.scene.origin, sc.description));
-    s.push_str(&format!("bicycle {}, {} s at dt = {} s\n", out.bicycle.name, out.duration, out.dt));
+    s.push_str(&format!(
+        "scene {} ({}): {}\n",
+        sc.name, out.scene.origin, sc.description
+    ));
+    s.push_str(&format!(
+        "bicycle {}, {} s at dt = {} s\n",
+        out.bicycle.name, out.duration, out.dt
+    ));
     if let Some(f) = engine_figures(out) {
         s.push_str(&format!(
             "engine: max lateral slip {:.3e} m/s (RMS {:.3e}), energy drift {:.3e}, steer tracking RMS {}, fell at {}\n",
@@ -150,12 +172,15 @@ pub fn summary_table(out: &RunOutput) -> String {
                 x.rms_error,
                 x.max_error,
                 100.0 * x.relative_rms,
-                x.divergence_time.map_or("-".into(), |t| format!("{t:.3} s"))
+                x.divergence_time
+                    .map_or("-".into(), |t| format!("{t:.3} s"))
             ));
         }
     }
     if let Some(r) = &out.residuals {
-        s.push_str("Huang residual audit along the engine run (RMS residual / RMS of the largest term):\n");
+        s.push_str(
+            "Huang residual audit along the engine run (RMS residual / RMS of the largest term):\n",
+        );
         for (name, x) in [
             ("eq 17 roll", &r.eq17),
             ("eq 18 pitch", &r.eq18),
@@ -163,7 +188,11 @@ pub fn summary_table(out: &RunOutput) -> String {
             ("eq 19 yaw", &r.eq19),
         ] {
             let terms: Vec<String> = x.term_rms.iter().map(|t| format!("{t:.3e}")).collect();
-            s.push_str(&format!("  {name:<16} {:>8.2}%   term RMS [{}] N m\n", 100.0 * x.relative_rms, terms.join(", ")));
+            s.push_str(&format!(
+                "  {name:<16} {:>8.2}%   term RMS [{}] N m\n",
+                100.0 * x.relative_rms,
+                terms.join(", ")
+            ));
         }
     }
     s
@@ -171,8 +200,14 @@ pub fn summary_table(out: &RunOutput) -> String {
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, renamed on success.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -188,7 +223,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// Fail early if `path` cannot be written (missing folder, no permission), leaving nothing.
 pub fn check_writable(path: &Path) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let probe = dir.join(format!(".bikecheck-probe-{}", std::process::id()));
     std::fs::File::create(&probe)?;
     std::fs::remove_file(&probe)
@@ -201,7 +239,16 @@ fn log_indices(out: &RunOutput, len: usize) -> Vec<usize> {
 }
 
 fn samples(out: &RunOutput) -> usize {
-    out.engine.as_ref().map_or_else(|| out.models.iter().map(|m| m.trajectory.len()).max().unwrap_or(0), |e| e.states.len())
+    out.engine.as_ref().map_or_else(
+        || {
+            out.models
+                .iter()
+                .map(|m| m.trajectory.len())
+                .max()
+                .unwrap_or(0)
+        },
+        |e| e.states.len(),
+    )
 }
 
 /// CSV text: one row per logged sample: time, each state for the engine and each model, and
@@ -214,7 +261,16 @@ pub fn to_csv(out: &RunOutput) -> anyhow::Result<Vec<u8>> {
         for s in states {
             header.push(format!("engine_{s}"));
         }
-        header.extend(["engine_speed", "engine_front_normal_force", "engine_rear_normal_force", "engine_steer_torque", "engine_energy"].map(String::from));
+        header.extend(
+            [
+                "engine_speed",
+                "engine_front_normal_force",
+                "engine_rear_normal_force",
+                "engine_steer_torque",
+                "engine_energy",
+            ]
+            .map(String::from),
+        );
     }
     for m in &out.models {
         for s in states {
@@ -232,14 +288,31 @@ pub fn to_csv(out: &RunOutput) -> anyhow::Result<Vec<u8>> {
         let mut row = vec![format!("{:.6}", k as f64 * out.dt)];
         let e = out.engine.as_ref().map(|e| &e.states[k]);
         if let Some(s) = e {
-            for v in [s.roll, s.roll_rate, s.steer, s.steer_rate, s.yaw, s.speed, s.front_normal_force, s.rear_normal_force, s.steer_torque, s.energy] {
+            for v in [
+                s.roll,
+                s.roll_rate,
+                s.steer,
+                s.steer_rate,
+                s.yaw,
+                s.speed,
+                s.front_normal_force,
+                s.rear_normal_force,
+                s.steer_torque,
+                s.energy,
+            ] {
                 row.push(format!("{v:.9e}"));
             }
         }
         for m in &out.models {
             let t = &m.trajectory;
             let get = |v: &Vec<f64>| v.get(k).copied().unwrap_or(f64::NAN);
-            for v in [get(&t.roll), get(&t.roll_rate), get(&t.steer), get(&t.steer_rate), get(&t.yaw)] {
+            for v in [
+                get(&t.roll),
+                get(&t.roll_rate),
+                get(&t.steer),
+                get(&t.steer_rate),
+                get(&t.yaw),
+            ] {
                 row.push(format!("{v:.9e}"));
             }
             if let Some(s) = e {
@@ -259,26 +332,88 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
     let time: Vec<f64> = idx.iter().map(|&k| k as f64 * out.dt).collect();
     let mut plots = Vec::new();
     let mut add = |path: String, source: &str, unit: &str, values: Vec<f64>| {
-        plots.push(PlotSeries { path, source: source.to_string(), unit: unit.to_string(), values });
+        plots.push(PlotSeries {
+            path,
+            source: source.to_string(),
+            unit: unit.to_string(),
+            values,
+        });
     };
     let geo = FrameGeometry::of(&out.bicycle);
     let mut engine_poses = Vec::new();
     let mut mass_centre = Vec::new();
     if let Some(e) = &out.engine {
-        let col = |f: &dyn Fn(&crate::engine::EngineState) -> f64| idx.iter().map(|&k| f(&e.states[k])).collect::<Vec<f64>>();
+        let col = |f: &dyn Fn(&crate::engine::EngineState) -> f64| {
+            idx.iter().map(|&k| f(&e.states[k])).collect::<Vec<f64>>()
+        };
         add("plot/roll/engine".into(), "engine", "rad", col(&|s| s.roll));
-        add("plot/roll_rate/engine".into(), "engine", "rad/s", col(&|s| s.roll_rate));
-        add("plot/steer/engine".into(), "engine", "rad", col(&|s| s.steer));
+        add(
+            "plot/roll_rate/engine".into(),
+            "engine",
+            "rad/s",
+            col(&|s| s.roll_rate),
+        );
+        add(
+            "plot/steer/engine".into(),
+            "engine",
+            "rad",
+            col(&|s| s.steer),
+        );
         add("plot/yaw/engine".into(), "engine", "rad", col(&|s| s.yaw));
-        add("plot/speed/engine".into(), "engine", "m/s", col(&|s| s.speed));
-        add("plot/energy/engine".into(), "engine", "J", col(&|s| s.energy));
-        add("plot/steer_torque/engine".into(), "engine", "N m", col(&|s| s.steer_torque));
-        add("plot/contact/normal_force/rear".into(), "rear", "N", col(&|s| s.rear_normal_force));
-        add("plot/contact/normal_force/front".into(), "front", "N", col(&|s| s.front_normal_force));
-        add("plot/contact/lateral_slip/rear".into(), "rear", "m/s", col(&|s| s.rear_slip[0]));
-        add("plot/contact/lateral_slip/front".into(), "front", "m/s", col(&|s| s.front_slip[0]));
-        add("plot/contact/lateral_friction/rear".into(), "rear", "N", col(&|s| s.rear_friction[0]));
-        add("plot/contact/lateral_friction/front".into(), "front", "N", col(&|s| s.front_friction[0]));
+        add(
+            "plot/speed/engine".into(),
+            "engine",
+            "m/s",
+            col(&|s| s.speed),
+        );
+        add(
+            "plot/energy/engine".into(),
+            "engine",
+            "J",
+            col(&|s| s.energy),
+        );
+        add(
+            "plot/steer_torque/engine".into(),
+            "engine",
+            "N m",
+            col(&|s| s.steer_torque),
+        );
+        add(
+            "plot/contact/normal_force/rear".into(),
+            "rear",
+            "N",
+            col(&|s| s.rear_normal_force),
+        );
+        add(
+            "plot/contact/normal_force/front".into(),
+            "front",
+            "N",
+            col(&|s| s.front_normal_force),
+        );
+        add(
+            "plot/contact/lateral_slip/rear".into(),
+            "rear",
+            "m/s",
+            col(&|s| s.rear_slip[0]),
+        );
+        add(
+            "plot/contact/lateral_slip/front".into(),
+            "front",
+            "m/s",
+            col(&|s| s.front_slip[0]),
+        );
+        add(
+            "plot/contact/lateral_friction/rear".into(),
+            "rear",
+            "N",
+            col(&|s| s.rear_friction[0]),
+        );
+        add(
+            "plot/contact/lateral_friction/front".into(),
+            "front",
+            "N",
+            col(&|s| s.front_friction[0]),
+        );
         let cmd: Vec<f64> = idx.iter().map(|&k| e.steer_command[k]).collect();
         if cmd.iter().any(|c| c.is_finite()) {
             add("plot/steer/command".into(), "command", "rad", cmd);
@@ -291,44 +426,112 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
     for m in &out.models {
         let t = &m.trajectory;
         let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(f64::NAN);
-        add(format!("plot/roll/{}", m.name), &m.name, "rad", idx.iter().map(|&k| get(&t.roll, k)).collect());
-        add(format!("plot/roll_rate/{}", m.name), &m.name, "rad/s", idx.iter().map(|&k| get(&t.roll_rate, k)).collect());
-        add(format!("plot/steer/{}", m.name), &m.name, "rad", idx.iter().map(|&k| get(&t.steer, k)).collect());
-        add(format!("plot/yaw/{}", m.name), &m.name, "rad", idx.iter().map(|&k| get(&t.yaw, k)).collect());
+        add(
+            format!("plot/roll/{}", m.name),
+            &m.name,
+            "rad",
+            idx.iter().map(|&k| get(&t.roll, k)).collect(),
+        );
+        add(
+            format!("plot/roll_rate/{}", m.name),
+            &m.name,
+            "rad/s",
+            idx.iter().map(|&k| get(&t.roll_rate, k)).collect(),
+        );
+        add(
+            format!("plot/steer/{}", m.name),
+            &m.name,
+            "rad",
+            idx.iter().map(|&k| get(&t.steer, k)).collect(),
+        );
+        add(
+            format!("plot/yaw/{}", m.name),
+            &m.name,
+            "rad",
+            idx.iter().map(|&k| get(&t.yaw, k)).collect(),
+        );
         if !t.steer_torque.is_empty() {
-            add(format!("plot/steer_torque/{}", m.name), &m.name, "N m", idx.iter().map(|&k| get(&t.steer_torque, k)).collect());
+            add(
+                format!("plot/steer_torque/{}", m.name),
+                &m.name,
+                "N m",
+                idx.iter().map(|&k| get(&t.steer_torque, k)).collect(),
+            );
         }
         if let Some(e) = &out.engine {
-            for (state, f) in [("roll", &t.roll), ("yaw", &t.yaw), ("roll_rate", &t.roll_rate)] {
+            for (state, f) in [
+                ("roll", &t.roll),
+                ("yaw", &t.yaw),
+                ("roll_rate", &t.roll_rate),
+            ] {
                 let vals = idx
                     .iter()
                     .map(|&k| {
                         let s = &e.states[k];
-                        let r = match state { "roll" => s.roll, "yaw" => s.yaw, _ => s.roll_rate };
+                        let r = match state {
+                            "roll" => s.roll,
+                            "yaw" => s.yaw,
+                            _ => s.roll_rate,
+                        };
                         get(f, k) - r
                     })
                     .collect();
-                add(format!("plot/error/{}/{state}", m.name), &m.name, if state == "roll_rate" { "rad/s" } else { "rad" }, vals);
+                add(
+                    format!("plot/error/{}/{state}", m.name),
+                    &m.name,
+                    if state == "roll_rate" { "rad/s" } else { "rad" },
+                    vals,
+                );
             }
         }
         let poses = idx
             .iter()
             .filter(|&&k| k < t.len())
             .map(|&k| {
-                let q = Configuration { x: t.x[k], y: t.y[k], yaw: t.yaw[k], roll: t.roll[k], steer: t.steer[k], pitch: 0.0 };
-                let pitch = geometry::pitch_for_contact(&geo, q.roll.clamp(-1.2, 1.2), q.steer.clamp(-1.2, 1.2)).unwrap_or(0.0);
+                let q = Configuration {
+                    x: t.x[k],
+                    y: t.y[k],
+                    yaw: t.yaw[k],
+                    roll: t.roll[k],
+                    steer: t.steer[k],
+                    pitch: 0.0,
+                };
+                let pitch = geometry::pitch_for_contact(
+                    &geo,
+                    q.roll.clamp(-1.2, 1.2),
+                    q.steer.clamp(-1.2, 1.2),
+                )
+                .unwrap_or(0.0);
                 geometry::pose(&geo, &Configuration { pitch, ..q })
             })
             .collect();
         ghost_poses.push((m.name.clone(), poses));
     }
     if let Some(r) = &out.residuals {
-        for (name, x) in [("eq17", &r.eq17), ("eq18", &r.eq18), ("eq18_with_front_normal", &r.eq18_with_front_normal), ("eq19", &r.eq19)] {
-            add(format!("plot/residual/{name}"), name, "N m", idx.iter().map(|&k| x.values.get(k).copied().unwrap_or(f64::NAN)).collect());
+        for (name, x) in [
+            ("eq17", &r.eq17),
+            ("eq18", &r.eq18),
+            ("eq18_with_front_normal", &r.eq18_with_front_normal),
+            ("eq19", &r.eq19),
+        ] {
+            add(
+                format!("plot/residual/{name}"),
+                name,
+                "N m",
+                idx.iter()
+                    .map(|&k| x.values.get(k).copied().unwrap_or(f64::NAN))
+                    .collect(),
+            );
         }
     }
     let mut settings = out.reductions.clone();
-    settings.push_str(&format!("engine: dt = {} s, substeps = {}, friction = {}, tyre crown radius = {} m\n", out.dt, out.scene.scene.engine.substeps, out.scene.scene.engine.friction, out.scene.scene.engine.tyre_crown_radius));
+    settings.push_str(&format!(
+        "engine: dt = {} s, substeps = {}, friction = {}, tyre crown radius = {} m\n",
+        out.dt,
+        out.scene.scene.engine.substeps,
+        out.scene.scene.engine.friction,
+        out.scene.scene.engine.tyre_crown_radius
+    ));
     RunTrace {
         scene_name: out.scene.scene.name.clone(),
         scene_text: out.scene.text.clone(),

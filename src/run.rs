@@ -128,16 +128,38 @@ impl SteerSignal for SampledSteer {
         let u = (t / self.dt).max(0.0);
         let k = (u.floor() as usize).min(n.saturating_sub(2));
         if n == 1 {
-            return SteerSample { angle: self.angle[0], rate: self.rate[0], accel: 0.0 };
+            return SteerSample {
+                angle: self.angle[0],
+                rate: self.rate[0],
+                accel: 0.0,
+            };
         }
         let s = (u - k as f64).clamp(0.0, 1.0);
         let h = self.dt;
-        let (p0, p1, m0, m1) = (self.angle[k], self.angle[k + 1], self.rate[k] * h, self.rate[k + 1] * h);
+        let (p0, p1, m0, m1) = (
+            self.angle[k],
+            self.angle[k + 1],
+            self.rate[k] * h,
+            self.rate[k + 1] * h,
+        );
         let (s2, s3) = (s * s, s * s * s);
-        let angle = (2.0 * s3 - 3.0 * s2 + 1.0) * p0 + (s3 - 2.0 * s2 + s) * m0 + (-2.0 * s3 + 3.0 * s2) * p1 + (s3 - s2) * m1;
-        let d1 = (6.0 * s2 - 6.0 * s) * p0 + (3.0 * s2 - 4.0 * s + 1.0) * m0 + (-6.0 * s2 + 6.0 * s) * p1 + (3.0 * s2 - 2.0 * s) * m1;
-        let d2 = (12.0 * s - 6.0) * p0 + (6.0 * s - 4.0) * m0 + (-12.0 * s + 6.0) * p1 + (6.0 * s - 2.0) * m1;
-        SteerSample { angle, rate: d1 / h, accel: d2 / (h * h) }
+        let angle = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+            + (s3 - 2.0 * s2 + s) * m0
+            + (-2.0 * s3 + 3.0 * s2) * p1
+            + (s3 - s2) * m1;
+        let d1 = (6.0 * s2 - 6.0 * s) * p0
+            + (3.0 * s2 - 4.0 * s + 1.0) * m0
+            + (-6.0 * s2 + 6.0 * s) * p1
+            + (3.0 * s2 - 2.0 * s) * m1;
+        let d2 = (12.0 * s - 6.0) * p0
+            + (6.0 * s - 4.0) * m0
+            + (-12.0 * s + 6.0) * p1
+            + (6.0 * s - 2.0) * m1;
+        SteerSample {
+            angle,
+            rate: d1 / h,
+            accel: d2 / (h * h),
+        }
     }
 }
 
@@ -152,7 +174,9 @@ impl SteerSignal for SignalSteer {
 
 /// The rider of a controller scene, gains designed where asked.
 fn rider_of(scene: &LoadedScene, bicycle: &Bicycle) -> anyhow::Result<Option<Rider>> {
-    let SteerSpec::Controller(c) = &scene.scene.steer else { return Ok(None) };
+    let SteerSpec::Controller(c) = &scene.scene.steer else {
+        return Ok(None);
+    };
     let v = scene.scene.initial.speed;
     let gains = match (&c.kp, &c.kd, &c.design) {
         (Some(kp), Some(kd), _) => PdGains { kp: *kp, kd: *kd },
@@ -162,23 +186,36 @@ fn rider_of(scene: &LoadedScene, bicycle: &Bicycle) -> anyhow::Result<Option<Rid
                 control::design_on_astrom(&AstromParameters::from_bicycle(bicycle)?, v, wn, z)?
             } else {
                 let reading = scene.scene.models.huang_inertia;
-                control::design_on_huang(&HuangParameters::from_bicycle(bicycle, reading)?, v, wn, z)?
+                control::design_on_huang(
+                    &HuangParameters::from_bicycle(bicycle, reading)?,
+                    v,
+                    wn,
+                    z,
+                )?
             }
         }
-        _ => anyhow::bail!("{}: steer controller needs kp and kd or a design", scene.origin),
+        _ => anyhow::bail!(
+            "{}: steer controller needs kp and kd or a design",
+            scene.origin
+        ),
     };
     let roll_setpoint = match &c.roll_setpoint {
         Some(s) => Some(TimeSignal::new(s, &scene.base_dir).map_err(anyhow::Error::msg)?),
         None => None,
     };
-    Ok(Some(Rider { gains, filter_frequency: c.filter_frequency, filter_damping: c.filter_damping, roll_setpoint }))
+    Ok(Some(Rider {
+        gains,
+        filter_frequency: c.filter_frequency,
+        filter_damping: c.filter_damping,
+        roll_setpoint,
+    }))
 }
 
 fn signal_of(scene: &LoadedScene) -> anyhow::Result<Option<TimeSignal>> {
     match &scene.scene.steer {
-        SteerSpec::Prescribed { signal } | SteerSpec::Torque { signal } => {
-            Ok(Some(TimeSignal::new(signal, &scene.base_dir).map_err(anyhow::Error::msg)?))
-        }
+        SteerSpec::Prescribed { signal } | SteerSpec::Torque { signal } => Ok(Some(
+            TimeSignal::new(signal, &scene.base_dir).map_err(anyhow::Error::msg)?,
+        )),
         _ => Ok(None),
     }
 }
@@ -207,10 +244,19 @@ fn run_engine(
         ..EngineSettings::default()
     };
     let i = &sc.initial;
-    let init = engine::InitialState { speed: i.speed, roll: i.roll, roll_rate: i.roll_rate, steer: i.steer, steer_rate: i.steer_rate };
+    let init = engine::InitialState {
+        speed: i.speed,
+        roll: i.roll,
+        roll_rate: i.roll_rate,
+        steer: i.steer,
+        steer_rate: i.steer_rate,
+    };
     let mut eng = Engine::new(bicycle, &settings, &init)?;
     let mut out = EngineRun::default();
-    let mut filter = FilterState { steer: i.steer, steer_rate: i.steer_rate };
+    let mut filter = FilterState {
+        steer: i.steer,
+        steer_rate: i.steer_rate,
+    };
     let bar = progress_bar(progress, n as u64, "engine");
     for k in 0..n {
         let t = k as f64 * dt;
@@ -243,7 +289,10 @@ fn run_engine(
             (SteerSpec::Controller(_), Some(r), _) => {
                 let cmd = r.command(t, st.roll, st.roll_rate);
                 filter.advance(r, cmd, dt);
-                SteerInput::Angle { angle: filter.steer, rate: filter.steer_rate }
+                SteerInput::Angle {
+                    angle: filter.steer,
+                    rate: filter.steer_rate,
+                }
             }
             _ => SteerInput::Free,
         };
@@ -272,9 +321,11 @@ pub fn progress_bar(enabled: bool, len: u64, what: &str) -> Option<indicatif::Pr
     }
     let b = indicatif::ProgressBar::new(len);
     b.set_style(
-        indicatif::ProgressStyle::with_template("{msg:>8} [{bar:40}] {pos}/{len} steps {per_sec} eta {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{msg:>8} [{bar:40}] {pos}/{len} steps {per_sec} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     b.set_message(what.to_string());
     Some(b)
@@ -300,9 +351,22 @@ fn from_whipple(r: crate::analytic::whipple::TimeResponse) -> Trajectory {
 struct WhippleRollRow<'a>(&'a WhippleModel);
 
 impl roll_model::RollModel for WhippleRollRow<'_> {
-    fn roll_accel(&self, v: f64, roll: f64, roll_rate: f64, steer: f64, steer_rate: f64, steer_accel: f64) -> f64 {
+    fn roll_accel(
+        &self,
+        v: f64,
+        roll: f64,
+        roll_rate: f64,
+        steer: f64,
+        steer_rate: f64,
+        steer_accel: f64,
+    ) -> f64 {
         let w = self.0;
-        let rest = w.generalised_forces(v, [roll, steer], [roll_rate, steer_rate], [0.0, steer_accel])[0];
+        let rest = w.generalised_forces(
+            v,
+            [roll, steer],
+            [roll_rate, steer_rate],
+            [0.0, steer_accel],
+        )[0];
         -rest / w.m[0][0]
     }
     fn yaw_rate(&self, v: f64, steer: f64, steer_rate: f64) -> f64 {
@@ -332,45 +396,124 @@ fn run_model(
     } else {
         None
     };
-    let prescribed = signal.filter(|_| matches!(sc.steer, SteerSpec::Prescribed { .. })).map(|s| SignalSteer(s.clone()));
+    let prescribed = signal
+        .filter(|_| matches!(sc.steer, SteerSpec::Prescribed { .. }))
+        .map(|s| SignalSteer(s.clone()));
     let held = {
         let steer0 = i.steer;
-        move |_t: f64| SteerSample { angle: steer0, rate: 0.0, accel: 0.0 }
+        move |_t: f64| SteerSample {
+            angle: steer0,
+            rate: 0.0,
+            accel: 0.0,
+        }
     };
     match name {
         "huang" | "huang_as_published" => {
-            let reading = if name == "huang" { sc.models.huang_inertia } else { InertiaReading::AsPublished };
+            let reading = if name == "huang" {
+                sc.models.huang_inertia
+            } else {
+                InertiaReading::AsPublished
+            };
             let p = HuangParameters::from_bicycle(bicycle, reading)?;
             if let Some(h) = history {
-                let tr = roll_model::simulate(&p, v, i.roll, i.roll_rate, &SteerDriver::History(h), dt, n);
-                return Ok((DriveMode::Replay, "eq 17 fed the engine's measured steer".into(), tr));
+                let tr = roll_model::simulate(
+                    &p,
+                    v,
+                    i.roll,
+                    i.roll_rate,
+                    &SteerDriver::History(h),
+                    dt,
+                    n,
+                );
+                return Ok((
+                    DriveMode::Replay,
+                    "eq 17 fed the engine's measured steer".into(),
+                    tr,
+                ));
             }
             match (&sc.steer, rider, &prescribed) {
                 (SteerSpec::Controller(_), Some(r), _) => {
-                    let tr = roll_model::simulate(&p, v, i.roll, i.roll_rate, &SteerDriver::Rider(r, i.steer, i.steer_rate), dt, n);
-                    Ok((DriveMode::ClosedLoop, "eq 17 with the scene's rider on its own roll".into(), tr))
+                    let tr = roll_model::simulate(
+                        &p,
+                        v,
+                        i.roll,
+                        i.roll_rate,
+                        &SteerDriver::Rider(r, i.steer, i.steer_rate),
+                        dt,
+                        n,
+                    );
+                    Ok((
+                        DriveMode::ClosedLoop,
+                        "eq 17 with the scene's rider on its own roll".into(),
+                        tr,
+                    ))
                 }
                 (SteerSpec::Prescribed { .. }, _, Some(s)) => {
-                    let tr = roll_model::simulate(&p, v, i.roll, i.roll_rate, &SteerDriver::History(s), dt, n);
-                    Ok((DriveMode::ClosedLoop, "eq 17 fed the prescribed steer".into(), tr))
+                    let tr = roll_model::simulate(
+                        &p,
+                        v,
+                        i.roll,
+                        i.roll_rate,
+                        &SteerDriver::History(s),
+                        dt,
+                        n,
+                    );
+                    Ok((
+                        DriveMode::ClosedLoop,
+                        "eq 17 fed the prescribed steer".into(),
+                        tr,
+                    ))
                 }
                 _ => {
-                    let init = ModelInitial { speed: v, roll: i.roll, roll_rate: i.roll_rate, steer: i.steer };
+                    let init = ModelInitial {
+                        speed: v,
+                        roll: i.roll,
+                        roll_rate: i.roll_rate,
+                        steer: i.steer,
+                    };
                     let tr = huang::simulate(&p, &init, SteerLaw::Eq19, &held, dt, n);
-                    Ok((DriveMode::ClosedLoop, "eq 17 with its own free-steer law, eq 19".into(), tr))
+                    Ok((
+                        DriveMode::ClosedLoop,
+                        "eq 17 with its own free-steer law, eq 19".into(),
+                        tr,
+                    ))
                 }
             }
         }
         "astrom" => {
             let p = AstromParameters::from_bicycle(bicycle)?;
             if let Some(h) = history {
-                let tr = roll_model::simulate(&p, v, i.roll, i.roll_rate, &SteerDriver::History(h), dt, n);
-                return Ok((DriveMode::Replay, "fed the engine's measured steer".into(), tr));
+                let tr = roll_model::simulate(
+                    &p,
+                    v,
+                    i.roll,
+                    i.roll_rate,
+                    &SteerDriver::History(h),
+                    dt,
+                    n,
+                );
+                return Ok((
+                    DriveMode::Replay,
+                    "fed the engine's measured steer".into(),
+                    tr,
+                ));
             }
             match (&sc.steer, rider, &prescribed) {
                 (SteerSpec::Controller(_), Some(r), _) => {
-                    let tr = roll_model::simulate(&p, v, i.roll, i.roll_rate, &SteerDriver::Rider(r, i.steer, i.steer_rate), dt, n);
-                    Ok((DriveMode::ClosedLoop, "with the scene's rider on its own roll".into(), tr))
+                    let tr = roll_model::simulate(
+                        &p,
+                        v,
+                        i.roll,
+                        i.roll_rate,
+                        &SteerDriver::Rider(r, i.steer, i.steer_rate),
+                        dt,
+                        n,
+                    );
+                    Ok((
+                        DriveMode::ClosedLoop,
+                        "with the scene's rider on its own roll".into(),
+                        tr,
+                    ))
                 }
                 (SteerSpec::Prescribed { .. }, _, Some(s)) => {
                     let tr = astrom::simulate(&p, v, i.roll, i.roll_rate, s, dt, n);
@@ -378,7 +521,11 @@ fn run_model(
                 }
                 _ => {
                     let tr = astrom::simulate(&p, v, i.roll, i.roll_rate, &held, dt, n);
-                    Ok((DriveMode::ClosedLoop, "no steer law of its own: steer held at its initial value".into(), tr))
+                    Ok((
+                        DriveMode::ClosedLoop,
+                        "no steer law of its own: steer held at its initial value".into(),
+                        tr,
+                    ))
                 }
             }
         }
@@ -388,26 +535,68 @@ fn run_model(
             match &sc.steer {
                 SteerSpec::Free => {
                     let tr = from_whipple(w.free_response(v, x0, dt, n)?);
-                    Ok((DriveMode::ClosedLoop, "free steer (steer torque 0): its own steer".into(), tr))
+                    Ok((
+                        DriveMode::ClosedLoop,
+                        "free steer (steer torque 0): its own steer".into(),
+                        tr,
+                    ))
                 }
                 SteerSpec::Torque { .. } if signal.is_some() => {
                     let s = signal.expect("checked").clone();
-                    let tr = from_whipple(w.torque_response(v, x0, &move |t| [0.0, s.eval(t)[0]], dt, n)?);
+                    let tr = from_whipple(w.torque_response(
+                        v,
+                        x0,
+                        &move |t| [0.0, s.eval(t)[0]],
+                        dt,
+                        n,
+                    )?);
                     Ok((DriveMode::ClosedLoop, "the scene's steer torque".into(), tr))
                 }
                 _ => {
                     if let Some(h) = history {
-                        let tr = from_whipple(w.prescribed_steer_response(v, [i.roll, i.roll_rate], h, dt, n)?);
-                        return Ok((DriveMode::Replay, "roll row fed the engine's measured steer".into(), tr));
+                        let tr = from_whipple(w.prescribed_steer_response(
+                            v,
+                            [i.roll, i.roll_rate],
+                            h,
+                            dt,
+                            n,
+                        )?);
+                        return Ok((
+                            DriveMode::Replay,
+                            "roll row fed the engine's measured steer".into(),
+                            tr,
+                        ));
                     }
                     match (&sc.steer, rider, &prescribed) {
                         (SteerSpec::Controller(_), Some(r), _) => {
-                            let tr = roll_model::simulate(&WhippleRollRow(&w), v, i.roll, i.roll_rate, &SteerDriver::Rider(r, i.steer, i.steer_rate), dt, n);
-                            Ok((DriveMode::ClosedLoop, "roll row with the scene's rider on its own roll".into(), tr))
+                            let tr = roll_model::simulate(
+                                &WhippleRollRow(&w),
+                                v,
+                                i.roll,
+                                i.roll_rate,
+                                &SteerDriver::Rider(r, i.steer, i.steer_rate),
+                                dt,
+                                n,
+                            );
+                            Ok((
+                                DriveMode::ClosedLoop,
+                                "roll row with the scene's rider on its own roll".into(),
+                                tr,
+                            ))
                         }
                         (SteerSpec::Prescribed { .. }, _, Some(s)) => {
-                            let tr = from_whipple(w.prescribed_steer_response(v, [i.roll, i.roll_rate], s, dt, n)?);
-                            Ok((DriveMode::ClosedLoop, "roll row fed the prescribed steer".into(), tr))
+                            let tr = from_whipple(w.prescribed_steer_response(
+                                v,
+                                [i.roll, i.roll_rate],
+                                s,
+                                dt,
+                                n,
+                            )?);
+                            Ok((
+                                DriveMode::ClosedLoop,
+                                "roll row fed the prescribed steer".into(),
+                                tr,
+                            ))
                         }
                         _ => {
                             let tr = from_whipple(w.free_response(v, x0, dt, n)?);
@@ -422,17 +611,32 @@ fn run_model(
 }
 
 /// The residual audit of Huang's eqs 17-19 along the engine's states.
-pub fn residual_audit(p: &HuangParameters, reading: huang::Eq18Reading, states: &[EngineState], dt: f64) -> ResidualAudit {
+pub fn residual_audit(
+    p: &HuangParameters,
+    reading: huang::Eq18Reading,
+    states: &[EngineState],
+    dt: f64,
+) -> ResidualAudit {
     let roll_rate: Vec<f64> = states.iter().map(|s| s.roll_rate).collect();
     let roll_accel = compare::derivative(&roll_rate, dt);
-    let e17: Vec<[f64; 3]> = states.iter().zip(&roll_accel).map(|(s, a)| huang::eq17_terms(p, s.speed, s.roll, *a, s.steer)).collect();
-    let e18: Vec<[f64; 2]> = states.iter().map(|s| huang::eq18_terms(p, reading, s.speed, s.roll_rate, s.steer)).collect();
+    let e17: Vec<[f64; 3]> = states
+        .iter()
+        .zip(&roll_accel)
+        .map(|(s, a)| huang::eq17_terms(p, s.speed, s.roll, *a, s.steer))
+        .collect();
+    let e18: Vec<[f64; 2]> = states
+        .iter()
+        .map(|s| huang::eq18_terms(p, reading, s.speed, s.roll_rate, s.steer))
+        .collect();
     let e18n: Vec<[f64; 3]> = states
         .iter()
         .zip(&e18)
         .map(|(s, t)| [t[0], t[1], p.b * s.front_normal_force])
         .collect();
-    let e19: Vec<[f64; 2]> = states.iter().map(|s| huang::eq19_terms(p, s.speed, s.roll, s.steer, s.steer_rate)).collect();
+    let e19: Vec<[f64; 2]> = states
+        .iter()
+        .map(|s| huang::eq19_terms(p, s.speed, s.roll, s.steer, s.steer_rate))
+        .collect();
     ResidualAudit {
         eq17: compare::residual(&e17),
         eq18: compare::residual(&e18),
@@ -471,56 +675,141 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let engine = if opts.analytic_only {
         None
     } else {
-        let run = run_engine(scene, &bicycle, dt, n, rider.as_ref(), signal.as_ref(), log_stride, opts.progress)?;
+        let run = run_engine(
+            scene,
+            &bicycle,
+            dt,
+            n,
+            rider.as_ref(),
+            signal.as_ref(),
+            log_stride,
+            opts.progress,
+        )?;
         if let Some(t) = run.fell_at {
-            events.push(crate::trace::Event { time: t, level: "warn", text: format!("engine bicycle fell (|roll| > {FALL_ROLL} rad) at t = {t:.3} s") });
+            events.push(crate::trace::Event {
+                time: t,
+                level: "warn",
+                text: format!("engine bicycle fell (|roll| > {FALL_ROLL} rad) at t = {t:.3} s"),
+            });
         }
         if let Some(e) = &run.error {
             let t = run.states.last().map_or(0.0, |s| s.time);
-            events.push(crate::trace::Event { time: t, level: "error", text: format!("engine stopped: {e}") });
+            events.push(crate::trace::Event {
+                time: t,
+                level: "error",
+                text: format!("engine stopped: {e}"),
+            });
         }
         Some(run)
     };
     let n_models = engine.as_ref().map_or(n, |e| e.states.len());
     let engine_steer = engine.as_ref().map(|e| {
-        SampledSteer::new(dt, e.states.iter().map(|s| s.steer).collect(), e.states.iter().map(|s| s.steer_rate).collect())
+        SampledSteer::new(
+            dt,
+            e.states.iter().map(|s| s.steer).collect(),
+            e.states.iter().map(|s| s.steer_rate).collect(),
+        )
     });
-    let drive = if opts.analytic_only { DriveMode::ClosedLoop } else { sc.models.drive };
+    let drive = if opts.analytic_only {
+        DriveMode::ClosedLoop
+    } else {
+        sc.models.drive
+    };
     let mut models = Vec::new();
     for name in &sc.models.run {
-        match run_model(name, scene, &bicycle, dt, n_models, drive, rider.as_ref(), signal.as_ref(), engine_steer.as_ref()) {
+        match run_model(
+            name,
+            scene,
+            &bicycle,
+            dt,
+            n_models,
+            drive,
+            rider.as_ref(),
+            signal.as_ref(),
+            engine_steer.as_ref(),
+        ) {
             Ok((drive, note, trajectory)) => {
-                let metrics = engine.as_ref().map(|e| metrics_of(e, &trajectory, drive, sc)).unwrap_or_default();
+                let metrics = engine
+                    .as_ref()
+                    .map(|e| metrics_of(e, &trajectory, drive, sc))
+                    .unwrap_or_default();
                 for (state, m) in &metrics {
                     if let Some(t) = m.divergence_time {
-                        events.push(crate::trace::Event { time: t, level: "info", text: format!("{name}: {state} error exceeds tolerance at t = {t:.3} s") });
+                        events.push(crate::trace::Event {
+                            time: t,
+                            level: "info",
+                            text: format!(
+                                "{name}: {state} error exceeds tolerance at t = {t:.3} s"
+                            ),
+                        });
                     }
                 }
-                models.push(ModelRun { name: name.clone(), drive, note, trajectory, metrics });
+                models.push(ModelRun {
+                    name: name.clone(),
+                    drive,
+                    note,
+                    trajectory,
+                    metrics,
+                });
             }
-            Err(e) => events.push(crate::trace::Event { time: 0.0, level: "warn", text: format!("{name} not run: {e}") }),
+            Err(e) => events.push(crate::trace::Event {
+                time: 0.0,
+                level: "warn",
+                text: format!("{name} not run: {e}"),
+            }),
         }
     }
-    let residuals = engine.as_ref().filter(|e| e.states.len() > 2).and_then(|e| {
-        HuangParameters::from_bicycle(&bicycle, sc.models.huang_inertia)
-            .ok()
-            .map(|p| residual_audit(&p, sc.models.huang_eq18, &e.states, dt))
-    });
+    let residuals = engine
+        .as_ref()
+        .filter(|e| e.states.len() > 2)
+        .and_then(|e| {
+            HuangParameters::from_bicycle(&bicycle, sc.models.huang_inertia)
+                .ok()
+                .map(|p| residual_audit(&p, sc.models.huang_eq18, &e.states, dt))
+        });
     events.sort_by(|a, b| a.time.total_cmp(&b.time));
-    Ok(RunOutput { scene: scene.clone(), bicycle, dt, duration, engine, models, residuals, rider_gains: rider.map(|r| r.gains), reductions, events })
+    Ok(RunOutput {
+        scene: scene.clone(),
+        bicycle,
+        dt,
+        duration,
+        engine,
+        models,
+        residuals,
+        rider_gains: rider.map(|r| r.gains),
+        reductions,
+        events,
+    })
 }
 
-fn metrics_of(e: &EngineRun, tr: &Trajectory, drive: DriveMode, sc: &crate::scene::Scene) -> BTreeMap<String, StateMetrics> {
+fn metrics_of(
+    e: &EngineRun,
+    tr: &Trajectory,
+    drive: DriveMode,
+    sc: &crate::scene::Scene,
+) -> BTreeMap<String, StateMetrics> {
     let time: Vec<f64> = e.states.iter().map(|s| s.time).collect();
     let col = |f: fn(&EngineState) -> f64| e.states.iter().map(f).collect::<Vec<f64>>();
     let tol = &sc.tolerances;
     let mut m = BTreeMap::new();
-    m.insert("roll".into(), compare::compare(&time, &col(|s| s.roll), &tr.roll, tol.roll));
-    m.insert("roll_rate".into(), compare::compare(&time, &col(|s| s.roll_rate), &tr.roll_rate, tol.roll_rate));
-    m.insert("yaw".into(), compare::compare(&time, &col(|s| s.yaw), &tr.yaw, tol.yaw));
+    m.insert(
+        "roll".into(),
+        compare::compare(&time, &col(|s| s.roll), &tr.roll, tol.roll),
+    );
+    m.insert(
+        "roll_rate".into(),
+        compare::compare(&time, &col(|s| s.roll_rate), &tr.roll_rate, tol.roll_rate),
+    );
+    m.insert(
+        "yaw".into(),
+        compare::compare(&time, &col(|s| s.yaw), &tr.yaw, tol.yaw),
+    );
     // Steer is compared only where the model computes it (not when it was fed the engine's).
     if drive == DriveMode::ClosedLoop {
-        m.insert("steer".into(), compare::compare(&time, &col(|s| s.steer), &tr.steer, tol.steer));
+        m.insert(
+            "steer".into(),
+            compare::compare(&time, &col(|s| s.steer), &tr.steer, tol.steer),
+        );
     }
     m
 }

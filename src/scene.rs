@@ -14,11 +14,26 @@ use std::path::{Path, PathBuf};
 
 /// Scenes compiled into the binary: (name, TOML text). The first is the default.
 pub const EMBEDDED: &[(&str, &str)] = &[
-    ("huang_balance", include_str!("../scenes/huang_balance.toml")),
-    ("huang_sine_steer", include_str!("../scenes/huang_sine_steer.toml")),
-    ("benchmark_stable_5ms", include_str!("../scenes/benchmark_stable_5ms.toml")),
-    ("benchmark_weave_3ms", include_str!("../scenes/benchmark_weave_3ms.toml")),
-    ("benchmark_capsize_7ms", include_str!("../scenes/benchmark_capsize_7ms.toml")),
+    (
+        "huang_balance",
+        include_str!("../scenes/huang_balance.toml"),
+    ),
+    (
+        "huang_sine_steer",
+        include_str!("../scenes/huang_sine_steer.toml"),
+    ),
+    (
+        "benchmark_stable_5ms",
+        include_str!("../scenes/benchmark_stable_5ms.toml"),
+    ),
+    (
+        "benchmark_weave_3ms",
+        include_str!("../scenes/benchmark_weave_3ms.toml"),
+    ),
+    (
+        "benchmark_capsize_7ms",
+        include_str!("../scenes/benchmark_capsize_7ms.toml"),
+    ),
     ("countersteer", include_str!("../scenes/countersteer.toml")),
     ("tms", include_str!("../scenes/tms.toml")),
     ("large_lean", include_str!("../scenes/large_lean.toml")),
@@ -248,7 +263,11 @@ fn default_friction() -> f64 {
 
 impl Default for EngineSpec {
     fn default() -> Self {
-        EngineSpec { substeps: 4, friction: 1.0, tyre_crown_radius: 0.0 }
+        EngineSpec {
+            substeps: 4,
+            friction: 1.0,
+            tyre_crown_radius: 0.0,
+        }
     }
 }
 
@@ -339,7 +358,12 @@ fn tol_yaw() -> f64 {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { roll: tol_roll(), roll_rate: tol_roll_rate(), steer: tol_roll(), yaw: tol_yaw() }
+        Tolerances {
+            roll: tol_roll(),
+            roll_rate: tol_roll_rate(),
+            steer: tol_roll(),
+            yaw: tol_yaw(),
+        }
     }
 }
 
@@ -358,7 +382,9 @@ fn default_log_every() -> f64 {
 
 impl Default for OutputsSpec {
     fn default() -> Self {
-        OutputsSpec { log_every: default_log_every() }
+        OutputsSpec {
+            log_every: default_log_every(),
+        }
     }
 }
 
@@ -413,9 +439,10 @@ pub struct LoadedScene {
 impl LoadedScene {
     /// The embedded scene `name`.
     pub fn embedded(name: &str) -> Option<Result<Self, SceneError>> {
-        EMBEDDED.iter().find(|(n, _)| *n == name).map(|(n, text)| {
-            parse(text, &format!("<embedded:{n}.toml>"), Path::new("."))
-        })
+        EMBEDDED
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(n, text)| parse(text, &format!("<embedded:{n}.toml>"), Path::new(".")))
     }
 
     /// Load a scene from a path, or an embedded scene by name when no such file exists.
@@ -426,9 +453,14 @@ impl LoadedScene {
                 return s;
             }
         }
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| SceneError::Io { path: spec.to_string(), source })?;
-        let base = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: spec.to_string(),
+            source,
+        })?;
+        let base = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
         parse(&text, spec, &base)
     }
 
@@ -439,7 +471,11 @@ impl LoadedScene {
 
     /// Resolve a path given in the scene relative to the scene's folder.
     pub fn resolve_path(&self, p: &Path) -> PathBuf {
-        if p.is_absolute() { p.to_path_buf() } else { self.base_dir.join(p) }
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
     }
 
     /// An invalid-value error for `key`, located in this scene's text.
@@ -450,8 +486,10 @@ impl LoadedScene {
 
 /// Parse and validate scene text. `origin` names the file in messages.
 pub fn parse(text: &str, origin: &str, base_dir: &Path) -> Result<LoadedScene, SceneError> {
-    let scene: Scene = toml::from_str(text)
-        .map_err(|e| SceneError::Parse { path: origin.to_string(), message: e.to_string() })?;
+    let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+        path: origin.to_string(),
+        message: e.to_string(),
+    })?;
     let loaded = LoadedScene {
         scene,
         text: text.to_string(),
@@ -462,7 +500,13 @@ pub fn parse(text: &str, origin: &str, base_dir: &Path) -> Result<LoadedScene, S
     Ok(loaded)
 }
 
-fn invalid(text: &str, origin: &str, key: &str, value: impl ToString, allowed: impl ToString) -> SceneError {
+fn invalid(
+    text: &str,
+    origin: &str,
+    key: &str,
+    value: impl ToString,
+    allowed: impl ToString,
+) -> SceneError {
     SceneError::Invalid {
         path: origin.to_string(),
         line: locate_key(text, key).unwrap_or(0),
@@ -487,8 +531,14 @@ pub fn locate_key(text: &str, dotted: &str) -> Option<usize> {
             current = name.split('.').map(|s| s.trim().to_string()).collect();
             continue;
         }
-        let Some((lhs, rhs)) = line.split_once('=') else { continue };
-        let lhs: Vec<String> = lhs.trim().split('.').map(|s| s.trim().to_string()).collect();
+        let Some((lhs, rhs)) = line.split_once('=') else {
+            continue;
+        };
+        let lhs: Vec<String> = lhs
+            .trim()
+            .split('.')
+            .map(|s| s.trim().to_string())
+            .collect();
         let mut full = current.clone();
         full.extend(lhs.iter().cloned());
         let want: Vec<String> = parts.iter().map(|s| s.to_string()).collect();
@@ -510,25 +560,60 @@ pub fn locate_key(text: &str, dotted: &str) -> Option<usize> {
     })
 }
 
-fn resolve_bicycle(scene: &Scene, text: &str, origin: &str, base: &Path) -> Result<Bicycle, SceneError> {
+fn resolve_bicycle(
+    scene: &Scene,
+    text: &str,
+    origin: &str,
+    base: &Path,
+) -> Result<Bicycle, SceneError> {
     let spec = &scene.bicycle;
     let mut bicycle = match (&spec.preset, &spec.file) {
         (Some(name), None) => presets::by_name(name).ok_or_else(|| {
-            invalid(text, origin, "bicycle.preset", format!("\"{name}\""), format!("one of {}", presets::PRESET_NAMES.join(", ")))
+            invalid(
+                text,
+                origin,
+                "bicycle.preset",
+                format!("\"{name}\""),
+                format!("one of {}", presets::PRESET_NAMES.join(", ")),
+            )
         })?,
         (None, Some(file)) => {
-            let path = if file.is_absolute() { file.clone() } else { base.join(file) };
+            let path = if file.is_absolute() {
+                file.clone()
+            } else {
+                base.join(file)
+            };
             params_file::load(&path)
-                .map_err(|e| invalid(text, origin, "bicycle.file", format!("\"{}\"", file.display()), e.to_string()))?
+                .map_err(|e| {
+                    invalid(
+                        text,
+                        origin,
+                        "bicycle.file",
+                        format!("\"{}\"", file.display()),
+                        e.to_string(),
+                    )
+                })?
                 .bicycle
         }
         _ => {
-            return Err(invalid(text, origin, "bicycle", "(table)", "exactly one of 'preset' or 'file'"))
+            return Err(invalid(
+                text,
+                origin,
+                "bicycle",
+                "(table)",
+                "exactly one of 'preset' or 'file'",
+            ))
         }
     };
     for (key, value) in &spec.overrides {
         bicycle.set(key, *value).map_err(|e| {
-            invalid(text, origin, &format!("bicycle.overrides.{key}"), value, e.to_string())
+            invalid(
+                text,
+                origin,
+                &format!("bicycle.overrides.{key}"),
+                value,
+                e.to_string(),
+            )
         })?;
     }
     bicycle.validate().map_err(|e| match &e {
@@ -553,7 +638,11 @@ fn resolve_bicycle(scene: &Scene, text: &str, origin: &str, base: &Path) -> Resu
 
 fn check_signal(s: &LoadedScene, key: &str, sig: &Signal) -> Result<(), SceneError> {
     let finite = |k: &str, v: f64| -> Result<(), SceneError> {
-        if v.is_finite() { Ok(()) } else { Err(s.invalid(&format!("{key}.{k}"), v, "a finite number")) }
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(s.invalid(&format!("{key}.{k}"), v, "a finite number"))
+        }
     };
     match sig {
         Signal::Constant { value } => finite("value", *value),
@@ -567,16 +656,30 @@ fn check_signal(s: &LoadedScene, key: &str, sig: &Signal) -> Result<(), SceneErr
             }
             Ok(())
         }
-        Signal::Sine { amplitude, frequency, phase, offset } => {
+        Signal::Sine {
+            amplitude,
+            frequency,
+            phase,
+            offset,
+        } => {
             finite("amplitude", *amplitude)?;
             finite("phase", *phase)?;
             finite("offset", *offset)?;
             if !(frequency.is_finite() && *frequency >= 0.0) {
-                return Err(s.invalid(&format!("{key}.frequency"), frequency, "a frequency >= 0 Hz"));
+                return Err(s.invalid(
+                    &format!("{key}.frequency"),
+                    frequency,
+                    "a frequency >= 0 Hz",
+                ));
             }
             Ok(())
         }
-        Signal::Chirp { amplitude, f0, f1, duration } => {
+        Signal::Chirp {
+            amplitude,
+            f0,
+            f1,
+            duration,
+        } => {
             finite("amplitude", *amplitude)?;
             for (k, v) in [("f0", f0), ("f1", f1)] {
                 if !(v.is_finite() && *v >= 0.0) {
@@ -590,9 +693,13 @@ fn check_signal(s: &LoadedScene, key: &str, sig: &Signal) -> Result<(), SceneErr
         }
         Signal::Csv { path } => {
             let p = s.resolve_path(path);
-            crate::signal::CsvSignal::load(&p)
-                .map(|_| ())
-                .map_err(|e| s.invalid(&format!("{key}.path"), format!("\"{}\"", path.display()), e.to_string()))
+            crate::signal::CsvSignal::load(&p).map(|_| ()).map_err(|e| {
+                s.invalid(
+                    &format!("{key}.path"),
+                    format!("\"{}\"", path.display()),
+                    e.to_string(),
+                )
+            })
         }
     }
 }
@@ -600,12 +707,23 @@ fn check_signal(s: &LoadedScene, key: &str, sig: &Signal) -> Result<(), SceneErr
 fn validate(s: &LoadedScene) -> Result<(), SceneError> {
     let sc = &s.scene;
     let positive = |key: &str, v: f64, what: &str| -> Result<(), SceneError> {
-        if v.is_finite() && v > 0.0 { Ok(()) } else { Err(s.invalid(key, v, what)) }
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(s.invalid(key, v, what))
+        }
     };
     if sc.name.trim().is_empty()
-        || !sc.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        || !sc
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
     {
-        return Err(s.invalid("name", format!("\"{}\"", sc.name), "a non-empty name of letters, digits, '_' or '-' (it names output files)"));
+        return Err(s.invalid(
+            "name",
+            format!("\"{}\"", sc.name),
+            "a non-empty name of letters, digits, '_' or '-' (it names output files)",
+        ));
     }
     positive("duration", sc.duration, "a duration > 0 s")?;
     if sc.duration > 3600.0 {
@@ -618,13 +736,23 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
         return Err(s.invalid("dt", sc.dt, "at most 2e7 steps (duration / dt)"));
     }
     let init = &sc.initial;
-    for (k, v) in [("initial.speed", init.speed), ("initial.roll", init.roll), ("initial.roll_rate", init.roll_rate), ("initial.steer", init.steer), ("initial.steer_rate", init.steer_rate)] {
+    for (k, v) in [
+        ("initial.speed", init.speed),
+        ("initial.roll", init.roll),
+        ("initial.roll_rate", init.roll_rate),
+        ("initial.steer", init.steer),
+        ("initial.steer_rate", init.steer_rate),
+    ] {
         if !v.is_finite() {
             return Err(s.invalid(k, v, "a finite number"));
         }
     }
     if init.speed < 0.0 || init.speed > 50.0 {
-        return Err(s.invalid("initial.speed", init.speed, "a forward speed from 0 to 50 m/s"));
+        return Err(s.invalid(
+            "initial.speed",
+            init.speed,
+            "a forward speed from 0 to 50 m/s",
+        ));
     }
     if init.roll.abs() >= 1.2 {
         return Err(s.invalid("initial.roll", init.roll, "|roll| < 1.2 rad (about 69 deg)"));
@@ -647,20 +775,46 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
                 }
                 (None, None, Some(d)) => {
                     if d.model != "huang" && d.model != "astrom" {
-                        return Err(s.invalid("steer.design.model", format!("\"{}\"", d.model), "\"huang\" or \"astrom\""));
+                        return Err(s.invalid(
+                            "steer.design.model",
+                            format!("\"{}\"", d.model),
+                            "\"huang\" or \"astrom\"",
+                        ));
                     }
-                    positive("steer.design.natural_frequency", d.natural_frequency, "a frequency > 0 rad/s")?;
+                    positive(
+                        "steer.design.natural_frequency",
+                        d.natural_frequency,
+                        "a frequency > 0 rad/s",
+                    )?;
                     positive("steer.design.damping", d.damping, "a damping ratio > 0")?;
                 }
-                _ => return Err(s.invalid("steer", "controller", "either both 'kp' and 'kd', or a 'design' table, not both")),
+                _ => {
+                    return Err(s.invalid(
+                        "steer",
+                        "controller",
+                        "either both 'kp' and 'kd', or a 'design' table, not both",
+                    ))
+                }
             }
-            positive("steer.filter_frequency", c.filter_frequency, "a frequency > 0 rad/s")?;
-            positive("steer.filter_damping", c.filter_damping, "a damping ratio > 0")?;
+            positive(
+                "steer.filter_frequency",
+                c.filter_frequency,
+                "a frequency > 0 rad/s",
+            )?;
+            positive(
+                "steer.filter_damping",
+                c.filter_damping,
+                "a damping ratio > 0",
+            )?;
             if let Some(sp) = &c.roll_setpoint {
                 check_signal(s, "steer.roll_setpoint", sp)?;
             }
             if init.speed <= 0.0 {
-                return Err(s.invalid("initial.speed", init.speed, "a speed > 0 m/s for a steering rider"));
+                return Err(s.invalid(
+                    "initial.speed",
+                    init.speed,
+                    "a speed > 0 m/s for a steering rider",
+                ));
             }
         }
     }
@@ -672,20 +826,40 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
         return Err(s.invalid("engine.friction", e.friction, "a friction coefficient >= 0"));
     }
     if !(e.tyre_crown_radius.is_finite() && e.tyre_crown_radius >= 0.0) {
-        return Err(s.invalid("engine.tyre_crown_radius", e.tyre_crown_radius, "a crown radius >= 0 m"));
+        return Err(s.invalid(
+            "engine.tyre_crown_radius",
+            e.tyre_crown_radius,
+            "a crown radius >= 0 m",
+        ));
     }
     for m in &sc.models.run {
         if !MODEL_NAMES.contains(&m.as_str()) {
-            return Err(s.invalid("models.run", format!("\"{m}\""), format!("model names from {}", MODEL_NAMES.join(", "))));
+            return Err(s.invalid(
+                "models.run",
+                format!("\"{m}\""),
+                format!("model names from {}", MODEL_NAMES.join(", ")),
+            ));
         }
     }
     let t = &sc.tolerances;
-    for (k, v) in [("tolerances.roll", t.roll), ("tolerances.roll_rate", t.roll_rate), ("tolerances.steer", t.steer), ("tolerances.yaw", t.yaw)] {
+    for (k, v) in [
+        ("tolerances.roll", t.roll),
+        ("tolerances.roll_rate", t.roll_rate),
+        ("tolerances.steer", t.steer),
+        ("tolerances.yaw", t.yaw),
+    ] {
         positive(k, v, "a tolerance > 0")?;
     }
     let le = sc.outputs.log_every;
     if !(le.is_finite() && le >= sc.dt && le <= sc.duration.max(sc.dt)) {
-        return Err(s.invalid("outputs.log_every", le, format!("an interval from dt ({}) to the duration ({}) s", sc.dt, sc.duration)));
+        return Err(s.invalid(
+            "outputs.log_every",
+            le,
+            format!(
+                "an interval from dt ({}) to the duration ({}) s",
+                sc.dt, sc.duration
+            ),
+        ));
     }
     s.bicycle()?;
     Ok(())

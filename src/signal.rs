@@ -27,17 +27,31 @@ impl CsvSignal {
             let line = i + 2;
             let rec = rec.map_err(|e| format!("{}:{line}: {e}", path.display()))?;
             if rec.len() < 2 {
-                return Err(format!("{}:{line}: expected two columns 'time,value'", path.display()));
+                return Err(format!(
+                    "{}:{line}: expected two columns 'time,value'",
+                    path.display()
+                ));
             }
             let num = |j: usize| -> Result<f64, String> {
-                rec[j].parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                    format!("{}:{line}: '{}' is not a finite number", path.display(), &rec[j])
-                })
+                rec[j]
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        format!(
+                            "{}:{line}: '{}' is not a finite number",
+                            path.display(),
+                            &rec[j]
+                        )
+                    })
             };
             let (t, v) = (num(0)?, num(1)?);
             if let Some(&last) = time.last() {
                 if t <= last {
-                    return Err(format!("{}:{line}: times must increase ({t} after {last})", path.display()));
+                    return Err(format!(
+                        "{}:{line}: times must increase ({t} after {last})",
+                        path.display()
+                    ));
                 }
             }
             time.push(t);
@@ -58,7 +72,11 @@ impl CsvSignal {
         if t >= self.time[n - 1] {
             return (self.value[n - 1], 0.0);
         }
-        let k = self.time.partition_point(|&x| x <= t).saturating_sub(1).min(n - 2);
+        let k = self
+            .time
+            .partition_point(|&x| x <= t)
+            .saturating_sub(1)
+            .min(n - 2);
         let (t0, t1) = (self.time[k], self.time[k + 1]);
         let slope = (self.value[k + 1] - self.value[k]) / (t1 - t0);
         (self.value[k] + slope * (t - t0), slope)
@@ -79,7 +97,11 @@ impl TimeSignal {
     pub fn new(s: &Signal, base: &Path) -> Result<Self, String> {
         match s {
             Signal::Csv { path } => {
-                let p: PathBuf = if path.is_absolute() { path.clone() } else { base.join(path) };
+                let p: PathBuf = if path.is_absolute() {
+                    path.clone()
+                } else {
+                    base.join(path)
+                };
                 Ok(TimeSignal::Csv(CsvSignal::load(&p)?))
             }
             other => Ok(TimeSignal::Analytic(other.clone())),
@@ -100,19 +122,43 @@ impl TimeSignal {
                     let on = t >= time && width.is_none_or(|w| t < time + w);
                     [if on { value } else { 0.0 }, 0.0, 0.0]
                 }
-                Signal::Sine { amplitude, frequency, phase, offset } => {
+                Signal::Sine {
+                    amplitude,
+                    frequency,
+                    phase,
+                    offset,
+                } => {
                     let w = TAU * frequency;
                     let arg = w * t + phase;
-                    [offset + amplitude * arg.sin(), amplitude * w * arg.cos(), -amplitude * w * w * arg.sin()]
+                    [
+                        offset + amplitude * arg.sin(),
+                        amplitude * w * arg.cos(),
+                        -amplitude * w * w * arg.sin(),
+                    ]
                 }
-                Signal::Chirp { amplitude, f0, f1, duration } => {
+                Signal::Chirp {
+                    amplitude,
+                    f0,
+                    f1,
+                    duration,
+                } => {
                     let tc = t.clamp(0.0, duration);
                     let k = (f1 - f0) / duration;
                     // Phase 2 pi (f0 t + k t^2 / 2) up to `duration`, then a constant frequency f1.
                     let (phase, w, dw) = if t <= duration {
-                        (TAU * (f0 * tc + 0.5 * k * tc * tc), TAU * (f0 + k * tc), TAU * k)
+                        (
+                            TAU * (f0 * tc + 0.5 * k * tc * tc),
+                            TAU * (f0 + k * tc),
+                            TAU * k,
+                        )
                     } else {
-                        (TAU * (f0 * duration + 0.5 * k * duration * duration + f1 * (t - duration)), TAU * f1, 0.0)
+                        (
+                            TAU * (f0 * duration
+                                + 0.5 * k * duration * duration
+                                + f1 * (t - duration)),
+                            TAU * f1,
+                            0.0,
+                        )
                     };
                     let t_eff = if t < 0.0 { 0.0 } else { 1.0 };
                     [
@@ -134,8 +180,18 @@ mod tests {
     #[test]
     fn derivatives_match_finite_differences() {
         let sigs = [
-            Signal::Sine { amplitude: 0.05, frequency: 1.0, phase: 0.3, offset: 0.01 },
-            Signal::Chirp { amplitude: 0.02, f0: 0.2, f1: 2.0, duration: 5.0 },
+            Signal::Sine {
+                amplitude: 0.05,
+                frequency: 1.0,
+                phase: 0.3,
+                offset: 0.01,
+            },
+            Signal::Chirp {
+                amplitude: 0.02,
+                f0: 0.2,
+                f1: 2.0,
+                duration: 5.0,
+            },
         ];
         for s in sigs {
             let ts = TimeSignal::Analytic(s);

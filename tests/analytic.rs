@@ -12,7 +12,11 @@ fn huang_params() -> HuangParameters {
 }
 
 fn constant_steer(angle: f64) -> impl Fn(f64) -> SteerSample + Send + Sync {
-    move |_t| SteerSample { angle, rate: 0.0, accel: 0.0 }
+    move |_t| SteerSample {
+        angle,
+        rate: 0.0,
+        accel: 0.0,
+    }
 }
 
 fn rel_err(got: f64, want: f64) -> f64 {
@@ -25,13 +29,22 @@ fn huang_eq17_without_steer_is_cosh_sinh() {
         let p = HuangParameters::from_bicycle(&presets::huang(), reading).unwrap();
         let w = (p.m * p.g * p.h / p.ixx).sqrt();
         let (roll0, rate0) = (0.01, -0.02);
-        let init = ModelInitial { speed: 4.0, roll: roll0, roll_rate: rate0, steer: 0.0 };
+        let init = ModelInitial {
+            speed: 4.0,
+            roll: roll0,
+            roll_rate: rate0,
+            steer: 0.0,
+        };
         let n = 2001;
         let tr = huang::simulate(&p, &init, SteerLaw::Input, &constant_steer(0.0), DT, n);
         for k in (0..n).step_by(100) {
             let t = k as f64 * DT;
             let want = roll0 * (w * t).cosh() + rate0 / w * (w * t).sinh();
-            assert!(rel_err(tr.roll[k], want) < 1e-9, "t={t} got {} want {want}", tr.roll[k]);
+            assert!(
+                rel_err(tr.roll[k], want) < 1e-9,
+                "t={t} got {} want {want}",
+                tr.roll[k]
+            );
         }
     }
 }
@@ -43,12 +56,20 @@ fn huang_eq17_constant_steer_has_the_closed_form_particular_solution() {
     let w = (p.m * p.g * p.h / p.ixx).sqrt();
     // I roll'' = m g h roll - (m v^2 h / b) steer: particular roll_p = v^2 steer / (g b).
     let roll_p = v * v * steer / (p.g * p.b);
-    let init = ModelInitial { speed: v, roll: 0.0, roll_rate: 0.0, steer };
+    let init = ModelInitial {
+        speed: v,
+        roll: 0.0,
+        roll_rate: 0.0,
+        steer,
+    };
     let tr = huang::simulate(&p, &init, SteerLaw::Input, &constant_steer(steer), DT, 1501);
     for k in (0..1501).step_by(50) {
         let t = k as f64 * DT;
         let want = roll_p + (0.0 - roll_p) * (w * t).cosh();
-        assert!((tr.roll[k] - want).abs() <= 1e-9 * want.abs().max(roll_p.abs()), "t={t}");
+        assert!(
+            (tr.roll[k] - want).abs() <= 1e-9 * want.abs().max(roll_p.abs()),
+            "t={t}"
+        );
     }
     // Yaw from eq 7: steer right at constant v turns right at v steer / b.
     let yaw_end = tr.yaw[1500];
@@ -68,7 +89,12 @@ fn huang_eq19_steer_decays_at_m_v_a_over_iyy() {
         assert!(rel_err(x[0], want) < 1e-9, "k={k}");
     }
     // The model's Eq19 mode uses the same law.
-    let init = ModelInitial { speed: v, roll: 0.0, roll_rate: 0.0, steer: 0.02 };
+    let init = ModelInitial {
+        speed: v,
+        roll: 0.0,
+        roll_rate: 0.0,
+        steer: 0.02,
+    };
     let tr = huang::simulate(&p, &init, SteerLaw::Eq19, &constant_steer(0.0), DT, 101);
     assert!(tr.steer[100] < 0.02 * (-rate * 0.1).exp() * 1.001);
 }
@@ -92,9 +118,16 @@ fn astrom_step_response_is_the_inverse_laplace_transform() {
     let pp = (p.m * p.g * p.h / p.j).sqrt();
     for i in (0..n).step_by(50) {
         let t = i as f64 * DT;
-        let want = k * delta0
-            * (-z / (pp * pp) + (pp + z) / (2.0 * pp * pp) * (pp * t).exp() + (z - pp) / (2.0 * pp * pp) * (-pp * t).exp());
-        assert!((tr.roll[i] - want).abs() <= 1e-9 * want.abs().max(1e-6), "t={t} {} vs {want}", tr.roll[i]);
+        let want = k
+            * delta0
+            * (-z / (pp * pp)
+                + (pp + z) / (2.0 * pp * pp) * (pp * t).exp()
+                + (z - pp) / (2.0 * pp * pp) * (-pp * t).exp());
+        assert!(
+            (tr.roll[i] - want).abs() <= 1e-9 * want.abs().max(1e-6),
+            "t={t} {} vs {want}",
+            tr.roll[i]
+        );
     }
     // A positive (leftward, Astrom's sign) steer leans the bicycle to the right.
     assert!(tr.roll[n - 1] > 0.0);
@@ -105,9 +138,22 @@ fn signs_steer_right_gives_yaw_right_in_every_model() {
     let steer = constant_steer(0.02);
     let v = 4.0;
     let hp = huang_params();
-    let tr = huang::simulate(&hp, &ModelInitial { speed: v, ..Default::default() }, SteerLaw::Input, &steer, DT, 100);
+    let tr = huang::simulate(
+        &hp,
+        &ModelInitial {
+            speed: v,
+            ..Default::default()
+        },
+        SteerLaw::Input,
+        &steer,
+        DT,
+        100,
+    );
     assert!(tr.yaw[99] > 0.0 && tr.yaw_rate[99] > 0.0);
-    assert!(tr.y[99] < 0.0, "turning right moves toward world -y (right)");
+    assert!(
+        tr.y[99] < 0.0,
+        "turning right moves toward world -y (right)"
+    );
     let ap = AstromParameters::from_bicycle(&presets::huang()).unwrap();
     let tr = astrom::simulate(&ap, v, 0.0, 0.0, &steer, DT, 100);
     assert!(tr.yaw[99] > 0.0 && tr.y[99] < 0.0);
@@ -118,7 +164,11 @@ fn signs_steer_right_gives_yaw_right_in_every_model() {
 #[test]
 fn signs_leaning_right_without_steer_falls_further_right() {
     let hp = huang_params();
-    let init = ModelInitial { speed: 4.0, roll: 0.01, ..Default::default() };
+    let init = ModelInitial {
+        speed: 4.0,
+        roll: 0.01,
+        ..Default::default()
+    };
     let tr = huang::simulate(&hp, &init, SteerLaw::Input, &constant_steer(0.0), DT, 500);
     assert!(tr.roll[499] > 0.02 && tr.roll_rate[499] > 0.0);
     let ap = AstromParameters::from_bicycle(&presets::huang()).unwrap();
@@ -131,7 +181,10 @@ fn reductions_are_the_lumped_whole_bicycle() {
     let b = presets::benchmark();
     let mp = b.mass_properties();
     let hp = HuangParameters::from_bicycle(&b, InertiaReading::AsPublished).unwrap();
-    assert_eq!((hp.m, hp.a, hp.h, hp.b), (mp.total_mass, mp.x, -mp.z, b.wheelbase));
+    assert_eq!(
+        (hp.m, hp.a, hp.h, hp.b),
+        (mp.total_mass, mp.x, -mp.z, b.wheelbase)
+    );
     assert!((hp.ixx - (mp.txx - mp.total_mass * mp.z * mp.z)).abs() < 1e-12);
     let ap = AstromParameters::from_bicycle(&b).unwrap();
     assert_eq!((ap.j, ap.d), (mp.txx, mp.txz));

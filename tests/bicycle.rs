@@ -5,7 +5,11 @@
 use bikecheck::bicycle::{params_file, presets, ParameterError, PARAMETER_KEYS};
 
 fn table1() -> serde_json::Value {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meijaard2007.json")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/meijaard2007.json"
+    ))
+    .unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
@@ -74,12 +78,17 @@ fn each_invalid_class_is_rejected_with_the_field_named() {
     let mut b = presets::tms();
     b.rear_body.mass = 0.0;
     b.front_assembly.mass = 0.0;
-    assert!(matches!(b.validate(), Err(ParameterError::Invalid { field, .. }) if field.contains("mR+mB")));
+    assert!(
+        matches!(b.validate(), Err(ParameterError::Invalid { field, .. }) if field.contains("mR+mB"))
+    );
     // Messages say what is allowed.
     let mut b = presets::benchmark();
     b.set("mH", -2.0).unwrap();
     let msg = b.validate().unwrap_err().to_string();
-    assert!(msg.contains("mH") && msg.contains("-2") && msg.contains(">= 0"), "{msg}");
+    assert!(
+        msg.contains("mH") && msg.contains("-2") && msg.contains(">= 0"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -97,19 +106,28 @@ fn bicycleparameters_import_reproduces_the_benchmark() {
         assert_eq!(again.bicycle.get(k).unwrap(), want.get(k).unwrap());
     }
     // Uncertainties are kept.
-    let f = params_file::parse(&text.replace("mB = 85.0+/-0.0", "mB = 85.0+/-0.5"), "x.txt").unwrap();
+    let f =
+        params_file::parse(&text.replace("mB = 85.0+/-0.0", "mB = 85.0+/-0.5"), "x.txt").unwrap();
     assert_eq!(f.uncertainty["mB"], 0.5);
 }
 
 #[test]
 fn bicycleparameters_import_names_unknown_and_missing_keys() {
-    let e = params_file::parse("w = 1.0\nfoo = 2\n", "bad.txt").unwrap_err().to_string();
+    let e = params_file::parse("w = 1.0\nfoo = 2\n", "bad.txt")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("bad.txt:2") && e.contains("foo"), "{e}");
-    let e = params_file::parse("w = 1.0\n", "short.txt").unwrap_err().to_string();
+    let e = params_file::parse("w = 1.0\n", "short.txt")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing") && e.contains("IFyy"), "{e}");
-    let e = params_file::parse("w = abc\n", "nan.txt").unwrap_err().to_string();
+    let e = params_file::parse("w = abc\n", "nan.txt")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("nan.txt:1") && e.contains("abc"), "{e}");
-    let e = params_file::parse("w = 1\nw = 2\n", "dup.txt").unwrap_err().to_string();
+    let e = params_file::parse("w = 1\nw = 2\n", "dup.txt")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("twice"), "{e}");
 }
 

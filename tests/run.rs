@@ -17,7 +17,15 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
         let s = LoadedScene::embedded(name).unwrap().unwrap();
         let out = run::run(&s, &RunOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
         let j = report::to_json(&out);
-        for key in ["scene", "bicycle", "duration", "dt", "engine", "models", "residuals"] {
+        for key in [
+            "scene",
+            "bicycle",
+            "duration",
+            "dt",
+            "engine",
+            "models",
+            "residuals",
+        ] {
             assert!(j.get(key).is_some(), "{name}: key {key}");
         }
         for key in ["max_slip", "energy_drift", "steer_tracking_rms", "fell_at"] {
@@ -25,7 +33,10 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
         }
         for (model, m) in j["models"].as_object().unwrap() {
             let drive = m["drive"].as_str().unwrap();
-            assert!(drive == "replay" || drive == "closed_loop", "{name}/{model}");
+            assert!(
+                drive == "replay" || drive == "closed_loop",
+                "{name}/{model}"
+            );
             for (_, st) in m["states"].as_object().unwrap() {
                 for key in ["rms_error", "max_error", "relative_rms", "divergence_time"] {
                     assert!(st.get(key).is_some(), "{name}/{model}: {key}");
@@ -33,7 +44,10 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
             }
         }
         for eq in ["eq17", "eq18", "eq19"] {
-            assert!(j["residuals"][eq].get("relative_rms").is_some(), "{name}: {eq}");
+            assert!(
+                j["residuals"][eq].get("relative_rms").is_some(),
+                "{name}: {eq}"
+            );
         }
     }
 }
@@ -48,7 +62,11 @@ fn roll_rel_rms(scene_text: &str, model: &str) -> f64 {
 #[test]
 fn whipple_agrees_with_the_engine_where_it_should() {
     // Benchmark, self-stable at 5 m/s, free steer: Whipple's own free response.
-    let text = scene::EMBEDDED.iter().find(|(n, _)| *n == "benchmark_stable_5ms").unwrap().1;
+    let text = scene::EMBEDDED
+        .iter()
+        .find(|(n, _)| *n == "benchmark_stable_5ms")
+        .unwrap()
+        .1;
     let e = roll_rel_rms(text, "whipple");
     assert!(e < 0.03, "benchmark 5 m/s whipple roll relative RMS {e}");
     // Default scene at 2 deg, closed loop.
@@ -60,9 +78,18 @@ fn whipple_agrees_with_the_engine_where_it_should() {
 #[test]
 fn small_angle_models_error_grows_with_the_initial_lean() {
     let base = scene::EMBEDDED[0].1;
-    let lean = |deg: f64| base.replace("roll = 0.03490658503988659", &format!("roll = {}", deg.to_radians())).replace("duration = 10.0", "duration = 5.0");
+    let lean = |deg: f64| {
+        base.replace(
+            "roll = 0.03490658503988659",
+            &format!("roll = {}", deg.to_radians()),
+        )
+        .replace("duration = 10.0", "duration = 5.0")
+    };
     for model in ["whipple", "astrom"] {
-        let errs: Vec<f64> = [2.0, 10.0, 20.0].iter().map(|d| roll_rel_rms(&lean(*d), model)).collect();
+        let errs: Vec<f64> = [2.0, 10.0, 20.0]
+            .iter()
+            .map(|d| roll_rel_rms(&lean(*d), model))
+            .collect();
         assert!(errs[0] < errs[1] && errs[1] < errs[2], "{model}: {errs:?}");
     }
 }
@@ -82,20 +109,41 @@ fn default_run_writes_a_recording_that_rerun_decodes() {
         .arg(&csv)
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let stdout = String::from_utf8_lossy(&st.stdout);
-    assert!(stdout.contains("rerun ") && stdout.contains("pip install rerun-sdk==0.36.*"), "{stdout}");
+    assert!(
+        stdout.contains("rerun ") && stdout.contains("pip install rerun-sdk==0.36.*"),
+        "{stdout}"
+    );
     let rows = bikecheck::record::entity_row_counts(&rrd).unwrap();
     let samples = (2.0f64 / 0.01).round() as usize + 1;
-    for path in ["/plot/roll/engine", "/plot/roll/whipple", "/plot/steer/engine", "/plot/yaw/huang", "/plot/error/whipple/roll", "/plot/residual/eq17"] {
-        let n = rows.iter().find(|(k, _)| k.trim_start_matches('/') == path.trim_start_matches('/')).map(|(_, n)| *n);
+    for path in [
+        "/plot/roll/engine",
+        "/plot/roll/whipple",
+        "/plot/steer/engine",
+        "/plot/yaw/huang",
+        "/plot/error/whipple/roll",
+        "/plot/residual/eq17",
+    ] {
+        let n = rows
+            .iter()
+            .find(|(k, _)| k.trim_start_matches('/') == path.trim_start_matches('/'))
+            .map(|(_, n)| *n);
         // One row per sample, plus the series' static name-and-colour row.
         assert_eq!(n, Some(samples + 1), "{path}: {rows:?}");
     }
-    let body = rows.iter().find(|(k, _)| k.ends_with("world/engine/rear_frame")).map(|(_, n)| *n);
+    let body = rows
+        .iter()
+        .find(|(k, _)| k.ends_with("world/engine/rear_frame"))
+        .map(|(_, n)| *n);
     assert_eq!(body, Some(samples), "one pose per sample");
     assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(j["scene"], "huang_balance");
     let lines = std::fs::read_to_string(&csv).unwrap().lines().count();
     assert_eq!(lines, samples + 1);
@@ -107,9 +155,21 @@ fn bad_scene_files_name_file_line_and_key() {
     let base = scene::EMBEDDED[0].1;
     let cases = [
         ("syntax.toml", base.replace("[initial]", "[initial"), "line"),
-        ("unknown.toml", base.replace("speed = 4.0", "speed = 4.0\nsped = 3.0"), "sped"),
-        ("type.toml", base.replace("speed = 4.0", "speed = \"fast\""), "speed"),
-        ("value.toml", base.replace("speed = 4.0", "speed = -4.0"), "initial.speed"),
+        (
+            "unknown.toml",
+            base.replace("speed = 4.0", "speed = 4.0\nsped = 3.0"),
+            "sped",
+        ),
+        (
+            "type.toml",
+            base.replace("speed = 4.0", "speed = \"fast\""),
+            "speed",
+        ),
+        (
+            "value.toml",
+            base.replace("speed = 4.0", "speed = -4.0"),
+            "initial.speed",
+        ),
     ];
     for (file, text, must) in cases {
         let p = dir.path().join(file);
@@ -118,7 +178,10 @@ fn bad_scene_files_name_file_line_and_key() {
         assert!(!out.status.success(), "{file} accepted");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(file) && err.contains(must), "{file}: {err}");
-        assert!(err.contains("line") || err.contains(&format!("{file}:")), "{file}: no line: {err}");
+        assert!(
+            err.contains("line") || err.contains(&format!("{file}:")),
+            "{file}: no line: {err}"
+        );
     }
 }
 
@@ -126,15 +189,26 @@ fn bad_scene_files_name_file_line_and_key() {
 fn unwritable_output_fails_before_the_run_and_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("no/such/dir/out.rrd");
-    let out = bin().arg("run").arg("--rrd").arg(&missing).output().unwrap();
+    let out = bin()
+        .arg("run")
+        .arg("--rrd")
+        .arg(&missing)
+        .output()
+        .unwrap();
     assert!(!out.status.success());
-    assert!(!String::from_utf8_lossy(&out.stdout).contains("scene huang_balance"), "the run started");
+    assert!(
+        !String::from_utf8_lossy(&out.stdout).contains("scene huang_balance"),
+        "the run started"
+    );
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
 
 #[test]
 fn cli_eigen_json_has_the_documented_shape() {
-    let out = bin().args(["eigen", "--speeds", "4:5:0.5", "--json"]).output().unwrap();
+    let out = bin()
+        .args(["eigen", "--speeds", "4:5:0.5", "--json"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["bicycle"], "benchmark");
@@ -150,13 +224,19 @@ fn cli_eigen_json_has_the_documented_shape() {
 
 #[test]
 fn cli_bicycle_prints_the_reductions() {
-    let out = bin().args(["bicycle", "--bicycle", "huang"]).output().unwrap();
+    let out = bin()
+        .args(["bicycle", "--bicycle", "huang"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
     for want in ["huang (contact_line)", "astrom:", "whipple:", "T_xx"] {
         assert!(s.contains(want), "{want}: {s}");
     }
-    let out = bin().args(["bicycle", "--bicycle", "nosuch"]).output().unwrap();
+    let out = bin()
+        .args(["bicycle", "--bicycle", "nosuch"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("benchmark, huang, tms"));
 }

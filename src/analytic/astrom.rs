@@ -88,7 +88,10 @@ pub fn from_astrom(phi: f64, delta: f64) -> (f64, f64) {
 pub fn roll_accel(p: &AstromParameters, speed: f64, roll: f64, steer: f64, steer_rate: f64) -> f64 {
     let (phi, delta) = to_astrom(roll, steer);
     let (_, delta_rate) = to_astrom(0.0, steer_rate);
-    (p.m * p.g * p.h * phi + p.d * speed / p.b * delta_rate + p.m * speed * speed * p.h / p.b * delta) / p.j
+    (p.m * p.g * p.h * phi
+        + p.d * speed / p.b * delta_rate
+        + p.m * speed * speed * p.h / p.b * delta)
+        / p.j
 }
 
 /// Run the model on the grid `k dt`, `k = 0..n`, steer from `signal` (only its angle is used,
@@ -130,7 +133,17 @@ pub fn simulate(
         let delta = to_astrom(0.0, sample.angle).1;
         let phi_rate = (s[1] + k_rate * delta) / p.j;
         let (roll, _) = from_astrom(s[0], delta);
-        tr.push(t, roll, phi_rate, sample.angle, sample.rate, s[2], v * sample.angle / p.b, s[3], s[4]);
+        tr.push(
+            t,
+            roll,
+            phi_rate,
+            sample.angle,
+            sample.rate,
+            s[2],
+            v * sample.angle / p.b,
+            s[3],
+            s[4],
+        );
     }
     tr
 }

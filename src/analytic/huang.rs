@@ -106,7 +106,11 @@ impl HuangParameters {
             InertiaReading::AsPublished => ixx_mass_centre,
             InertiaReading::ContactLine => mp.txx,
         };
-        let err = |why: String| ModelError { model: "huang", bicycle: b.name.clone(), why };
+        let err = |why: String| ModelError {
+            model: "huang",
+            bicycle: b.name.clone(),
+            why,
+        };
         if ixx <= 0.0 {
             return Err(err(format!(
                 "roll inertia I_xx ({}) is {ixx:.3e} kg m^2: eq 17 needs I_xx > 0",
@@ -114,10 +118,14 @@ impl HuangParameters {
             )));
         }
         if h <= 0.0 {
-            return Err(err(format!("mass centre height h = {h} m: must be above the ground")));
+            return Err(err(format!(
+                "mass centre height h = {h} m: must be above the ground"
+            )));
         }
         if mp.iyy_mass_centre <= 0.0 {
-            return Err(err("pitch inertia I_yy is zero: eq 19 needs I_yy > 0".into()));
+            return Err(err(
+                "pitch inertia I_yy is zero: eq 19 needs I_yy > 0".into()
+            ));
         }
         Ok(HuangParameters {
             m: mp.total_mass,
@@ -172,28 +180,56 @@ pub fn yaw_rate_eq7(p: &HuangParameters, speed: f64, steer: f64) -> f64 {
 
 /// Terms of eq (17) along a trajectory, public inputs, N m: `[I_xx roll'', -m g h delta1,
 /// -(m v^2 h/b) theta]`; their sum is the residual.
-pub fn eq17_terms(p: &HuangParameters, speed: f64, roll: f64, roll_accel: f64, steer: f64) -> [f64; 3] {
+pub fn eq17_terms(
+    p: &HuangParameters,
+    speed: f64,
+    roll: f64,
+    roll_accel: f64,
+    steer: f64,
+) -> [f64; 3] {
     let (delta1, theta) = to_huang(roll, steer);
-    [p.ixx * roll_accel, -p.m * p.g * p.h * delta1, -p.m * speed * speed * p.h / p.b * theta]
+    [
+        p.ixx * roll_accel,
+        -p.m * p.g * p.h * delta1,
+        -p.m * speed * speed * p.h / p.b * theta,
+    ]
 }
 
 /// Terms of eq (18), N m: `[I_xx (v/L) theta delta1', -m g a]` with L = h as printed or b
 /// ([`Eq18Reading`]); their sum is the residual.
-pub fn eq18_terms(p: &HuangParameters, reading: Eq18Reading, speed: f64, roll_rate: f64, steer: f64) -> [f64; 2] {
+pub fn eq18_terms(
+    p: &HuangParameters,
+    reading: Eq18Reading,
+    speed: f64,
+    roll_rate: f64,
+    steer: f64,
+) -> [f64; 2] {
     let (delta1_rate, theta) = to_huang(roll_rate, steer);
     let length = match reading {
         Eq18Reading::AsPrinted => p.h,
         Eq18Reading::FromAlphaY => p.b,
     };
-    [p.ixx * speed / length * theta * delta1_rate, -p.m * p.g * p.a]
+    [
+        p.ixx * speed / length * theta * delta1_rate,
+        -p.m * p.g * p.a,
+    ]
 }
 
 /// Terms of eq (19), N m: `[(1 + delta1^2) I_yy theta', m v a theta]`; their sum is the
 /// residual.
-pub fn eq19_terms(p: &HuangParameters, speed: f64, roll: f64, steer: f64, steer_rate: f64) -> [f64; 2] {
+pub fn eq19_terms(
+    p: &HuangParameters,
+    speed: f64,
+    roll: f64,
+    steer: f64,
+    steer_rate: f64,
+) -> [f64; 2] {
     let (delta1, theta) = to_huang(roll, steer);
     let (_, theta_rate) = to_huang(0.0, steer_rate);
-    [(1.0 + delta1 * delta1) * p.iyy * theta_rate, p.m * speed * p.a * theta]
+    [
+        (1.0 + delta1 * delta1) * p.iyy * theta_rate,
+        p.m * speed * p.a * theta,
+    ]
 }
 
 /// Initial state of a model run, public convention.
@@ -258,7 +294,17 @@ pub fn simulate(
                 accel: f64::NAN,
             },
         };
-        tr.push(t, s[0], s[1], angle, rate, s[3], yaw_rate_eq7(p, v, angle), s[4], s[5]);
+        tr.push(
+            t,
+            s[0],
+            s[1],
+            angle,
+            rate,
+            s[3],
+            yaw_rate_eq7(p, v, angle),
+            s[4],
+            s[5],
+        );
     }
     tr
 }
@@ -272,7 +318,10 @@ mod tests {
     fn conversion_is_an_involution() {
         let (d, th) = to_huang(0.1, 0.2);
         assert_eq!(from_huang(d, th), (0.1, 0.2));
-        assert_eq!(th, -0.2, "steer right is theta negative (turn left positive)");
+        assert_eq!(
+            th, -0.2,
+            "steer right is theta negative (turn left positive)"
+        );
     }
 
     #[test]

@@ -60,7 +60,12 @@ mod tests {
     fn harmonic_oscillator_matches_closed_form_to_1e9() {
         // x'' = -w^2 x, x(0) = 1, x'(0) = 0: x = cos(w t). Over 10 s at 1 ms.
         let w = 3.0;
-        let xs = integrate(|_, s: &[f64; 2]| [s[1], -w * w * s[0]], [1.0, 0.0], 1e-3, 10_001);
+        let xs = integrate(
+            |_, s: &[f64; 2]| [s[1], -w * w * s[0]],
+            [1.0, 0.0],
+            1e-3,
+            10_001,
+        );
         let t = 10.0;
         let err = (xs[10_000][0] - (w * t).cos()).abs();
         assert!(err < 1e-9, "error {err}");

@@ -11,7 +11,15 @@ use crate::control::Rider;
 pub trait RollModel: Sync {
     /// Roll acceleration, rad/s^2, given forward speed (m/s), roll (rad), roll rate (rad/s),
     /// steer (rad), steer rate (rad/s) and steer acceleration (rad/s^2).
-    fn roll_accel(&self, speed: f64, roll: f64, roll_rate: f64, steer: f64, steer_rate: f64, steer_accel: f64) -> f64;
+    fn roll_accel(
+        &self,
+        speed: f64,
+        roll: f64,
+        roll_rate: f64,
+        steer: f64,
+        steer_rate: f64,
+        steer_accel: f64,
+    ) -> f64;
     /// Yaw rate (rad/s, positive = heading turns right) for a steer and steer rate.
     fn yaw_rate(&self, speed: f64, steer: f64, steer_rate: f64) -> f64;
 }
@@ -92,7 +100,17 @@ pub fn simulate(
     for (k, s) in states.iter().enumerate() {
         let t = k as f64 * dt;
         let (d, dd, _) = steer_of(t, s);
-        tr.push(t, s[0], s[1], d, dd, s[4], model.yaw_rate(v, d, dd), s[5], s[6]);
+        tr.push(
+            t,
+            s[0],
+            s[1],
+            d,
+            dd,
+            s[4],
+            model.yaw_rate(v, d, dd),
+            s[5],
+            s[6],
+        );
     }
     tr
 }

@@ -30,7 +30,12 @@ pub struct MassProperties {
 impl MassProperties {
     /// Compute the mass properties of `b` (Meijaard et al. 2007, Appendix A, eqs A1-A4).
     pub fn of(b: &Bicycle) -> Self {
-        let (rw, rb, fh, fw) = (&b.rear_wheel, &b.rear_body, &b.front_assembly, &b.front_wheel);
+        let (rw, rb, fh, fw) = (
+            &b.rear_wheel,
+            &b.rear_body,
+            &b.front_assembly,
+            &b.front_wheel,
+        );
         let w = b.wheelbase;
         let m_t = rw.mass + rb.mass + fh.mass + fw.mass;
         // Point masses at (x, z): rear hub (0, -r_R), front hub (w, -r_F).
@@ -64,7 +69,15 @@ impl MassProperties {
                 .iter()
                 .map(|(m, x, z)| m * ((x - x_t).powi(2) + (z - z_t).powi(2)))
                 .sum::<f64>();
-        MassProperties { total_mass: m_t, x: x_t, z: z_t, txx, txz, tzz, iyy_mass_centre }
+        MassProperties {
+            total_mass: m_t,
+            x: x_t,
+            z: z_t,
+            txx,
+            txz,
+            tzz,
+            iyy_mass_centre,
+        }
     }
 
     /// Height of the mass centre above the ground, h = -z_T, m.

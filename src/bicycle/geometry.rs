@@ -101,7 +101,8 @@ impl FrameGeometry {
 
     /// Front hub relative to the rear hub, in the rear frame, for a steer angle.
     pub fn front_hub_steered(&self, steer: f64) -> Vector3<f64> {
-        self.steer_axis_point + self.steer_rotation(steer) * (self.front_hub - self.steer_axis_point)
+        self.steer_axis_point
+            + self.steer_rotation(steer) * (self.front_hub - self.steer_axis_point)
     }
 }
 
@@ -179,7 +180,12 @@ pub fn pose(geo: &FrameGeometry, q: &Configuration) -> BicyclePose {
 /// steer of 90 deg with a large lean).
 pub fn pitch_for_contact(geo: &FrameGeometry, roll: f64, steer: f64) -> Option<f64> {
     let height = |pitch: f64| {
-        let q = Configuration { roll, steer, pitch, ..Default::default() };
+        let q = Configuration {
+            roll,
+            steer,
+            pitch,
+            ..Default::default()
+        };
         pose(geo, &q).front_contact.z
     };
     let mut pitch = 0.0;
@@ -234,7 +240,15 @@ mod tests {
         let geo = FrameGeometry::of(&b);
         for &(roll, steer) in &[(0.3, 0.0), (0.0, 0.5), (-0.4, 0.3), (0.6, -0.8)] {
             let pitch = pitch_for_contact(&geo, roll, steer).expect("contact");
-            let p = pose(&geo, &Configuration { roll, steer, pitch, ..Default::default() });
+            let p = pose(
+                &geo,
+                &Configuration {
+                    roll,
+                    steer,
+                    pitch,
+                    ..Default::default()
+                },
+            );
             assert!(p.front_contact.z.abs() < 1e-10);
             // The wheel touches where its rim is lowest: the hub is exactly r_F from it.
             let d = (p.front_frame.translation.vector - p.front_contact.coords).norm();
@@ -249,8 +263,17 @@ mod tests {
     fn steer_right_turns_the_front_wheel_to_the_right() {
         let b = presets::benchmark();
         let geo = FrameGeometry::of(&b);
-        let p = pose(&geo, &Configuration { steer: 0.2, ..Default::default() });
+        let p = pose(
+            &geo,
+            &Configuration {
+                steer: 0.2,
+                ..Default::default()
+            },
+        );
         let heading = p.front_frame.rotation * Vector3::x();
-        assert!(heading.y < -0.1, "front wheel heading {heading:?} should point right (-y)");
+        assert!(
+            heading.y < -0.1,
+            "front wheel heading {heading:?} should point right (-y)"
+        );
     }
 }

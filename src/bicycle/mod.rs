@@ -344,7 +344,11 @@ fn check_realisable(t: &[[f64; 3]; 3]) -> Result<(), String> {
 
 impl fmt::Display for Bicycle {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "bicycle '{}' (Meijaard 2007 parameters, benchmark axes: x forward, y right, z down)", self.name)?;
+        writeln!(
+            f,
+            "bicycle '{}' (Meijaard 2007 parameters, benchmark axes: x forward, y right, z down)",
+            self.name
+        )?;
         for key in PARAMETER_KEYS {
             let (unit, doc) = parameter_doc(key).unwrap_or(("", ""));
             let v = self.get(key).unwrap_or(f64::NAN);

@@ -76,13 +76,19 @@ pub fn parse(text: &str, path: &str) -> Result<ParameterFile, ParamsFileError> {
             continue;
         }
         let Some((name, rhs)) = line.split_once('=') else {
-            return Err(line_err(n, format!("expected 'name = value[+/-uncertainty]', found '{line}'")));
+            return Err(line_err(
+                n,
+                format!("expected 'name = value[+/-uncertainty]', found '{line}'"),
+            ));
         };
         let name = name.trim();
         if !PARAMETER_KEYS.contains(&name) {
             return Err(line_err(
                 n,
-                format!("unknown parameter '{name}' (allowed: {})", PARAMETER_KEYS.join(", ")),
+                format!(
+                    "unknown parameter '{name}' (allowed: {})",
+                    PARAMETER_KEYS.join(", ")
+                ),
             ));
         }
         let (value_text, unc_text) = match rhs.split_once("+/-") {
@@ -110,7 +116,10 @@ pub fn parse(text: &str, path: &str) -> Result<ParameterFile, ParamsFileError> {
         .map(|k| k.to_string())
         .collect();
     if !missing.is_empty() {
-        return Err(ParamsFileError::Missing { path: path.to_string(), missing });
+        return Err(ParamsFileError::Missing {
+            path: path.to_string(),
+            missing,
+        });
     }
     let mut bicycle = presets::benchmark();
     bicycle.name = bicycle_name(path);
@@ -121,15 +130,23 @@ pub fn parse(text: &str, path: &str) -> Result<ParameterFile, ParamsFileError> {
     }
     bicycle
         .validate()
-        .map_err(|source| ParamsFileError::Invalid { path: path.to_string(), source })?;
-    Ok(ParameterFile { bicycle, uncertainty })
+        .map_err(|source| ParamsFileError::Invalid {
+            path: path.to_string(),
+            source,
+        })?;
+    Ok(ParameterFile {
+        bicycle,
+        uncertainty,
+    })
 }
 
 /// Read and parse a parameter file from disk.
 pub fn load(path: &Path) -> Result<ParameterFile, ParamsFileError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| ParamsFileError::Io { path: shown.clone(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| ParamsFileError::Io {
+        path: shown.clone(),
+        source,
+    })?;
     parse(&text, &shown)
 }
 
@@ -140,7 +157,11 @@ fn bicycle_name(path: &str) -> String {
         .unwrap_or_else(|| path.to_string());
     let stem = file.strip_suffix(".txt").unwrap_or(&file);
     let name = stem.strip_suffix("Benchmark").unwrap_or(stem);
-    if name.is_empty() { stem.to_string() } else { name.to_string() }
+    if name.is_empty() {
+        stem.to_string()
+    } else {
+        name.to_string()
+    }
 }
 
 /// Render `b` in the BicycleParameters format (no uncertainties), so that files round-trip.

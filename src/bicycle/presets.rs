@@ -35,8 +35,21 @@ pub fn benchmark() -> Bicycle {
         trail: 0.08,
         steer_axis_tilt: std::f64::consts::PI / 10.0,
         gravity: 9.81,
-        rear_wheel: Wheel { radius: 0.3, mass: 2.0, inertia_diameter: 0.0603, inertia_axle: 0.12 },
-        rear_body: Body { mass: 85.0, x: 0.3, z: -0.9, ixx: 9.2, iyy: 11.0, izz: 2.8, ixz: 2.4 },
+        rear_wheel: Wheel {
+            radius: 0.3,
+            mass: 2.0,
+            inertia_diameter: 0.0603,
+            inertia_axle: 0.12,
+        },
+        rear_body: Body {
+            mass: 85.0,
+            x: 0.3,
+            z: -0.9,
+            ixx: 9.2,
+            iyy: 11.0,
+            izz: 2.8,
+            ixz: 2.4,
+        },
         front_assembly: Body {
             mass: 4.0,
             x: 0.9,
@@ -46,7 +59,12 @@ pub fn benchmark() -> Bicycle {
             izz: 0.00708,
             ixz: -0.00756,
         },
-        front_wheel: Wheel { radius: 0.35, mass: 3.0, inertia_diameter: 0.1405, inertia_axle: 0.28 },
+        front_wheel: Wheel {
+            radius: 0.35,
+            mass: 3.0,
+            inertia_diameter: 0.1405,
+            inertia_axle: 0.28,
+        },
     }
 }
 
@@ -100,7 +118,12 @@ pub fn huang() -> Bicycle {
 /// The analytic models accept it; the engine rejects it (a wheel needs a radius and a mass
 /// to roll on the ground through contact).
 pub fn tms() -> Bicycle {
-    let skate = Wheel { radius: 0.0, mass: 0.0, inertia_diameter: 0.0, inertia_axle: 0.0 };
+    let skate = Wheel {
+        radius: 0.0,
+        mass: 0.0,
+        inertia_diameter: 0.0,
+        inertia_axle: 0.0,
+    };
     Bicycle {
         name: "tms".into(),
         wheelbase: 1.0,
@@ -108,8 +131,24 @@ pub fn tms() -> Bicycle {
         steer_axis_tilt: 0.0872664626,
         gravity: 9.81,
         rear_wheel: skate,
-        rear_body: Body { mass: 10.0, x: 1.2, z: -0.4, ixx: 0.0, iyy: 0.0, izz: 0.0, ixz: 0.0 },
-        front_assembly: Body { mass: 1.0, x: 1.02, z: -0.2, ixx: 0.0, iyy: 0.0, izz: 0.0, ixz: 0.0 },
+        rear_body: Body {
+            mass: 10.0,
+            x: 1.2,
+            z: -0.4,
+            ixx: 0.0,
+            iyy: 0.0,
+            izz: 0.0,
+            ixz: 0.0,
+        },
+        front_assembly: Body {
+            mass: 1.0,
+            x: 1.02,
+            z: -0.2,
+            ixx: 0.0,
+            iyy: 0.0,
+            izz: 0.0,
+            ixz: 0.0,
+        },
         front_wheel: skate,
     }
 }
