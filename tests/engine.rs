@@ -183,7 +183,7 @@ fn capsize_grows_slowly_at_7_m_s() {
         at(t2)
     );
     assert!(rate > 0.0 && at(t1).signum() == at(t2).signum());
-    assert!((rate - 0.10268170574766).abs() < 0.02);
+    assert!((rate - 0.10268170574766).abs() / 0.10268170574766 < 0.05);
 }
 
 #[test]
@@ -464,6 +464,40 @@ fn substep_study() {
         eprintln!("dt {dt:e} x{sub}: {:.1} us/step; weave3 {:.4}+{:.4}i (err {:.3} %), weave5 {:.4}+{:.4}i, energy drift 2.5 s {:.2e}",
             el * 1e6, e3.0, e3.1, 100.0 * (e3.1 - 2.31582447384325).abs() / 2.31582447384325, e5.0, e5.1, drift);
     }
+}
+
+#[test]
+fn bad_settings_are_rejected() {
+    let b = presets::benchmark();
+    let init = InitialState::default();
+    for s in [
+        EngineSettings {
+            dt: 0.0,
+            ..Default::default()
+        },
+        EngineSettings {
+            substeps: 0,
+            ..Default::default()
+        },
+        EngineSettings {
+            friction: f64::NAN,
+            ..Default::default()
+        },
+        EngineSettings {
+            tyre_crown_radius: 0.5,
+            ..Default::default()
+        },
+    ] {
+        assert!(matches!(
+            Engine::new(&b, &s, &init),
+            Err(EngineError::InvalidSetting { .. })
+        ));
+    }
+    let bad = InitialState {
+        roll: f64::INFINITY,
+        ..Default::default()
+    };
+    assert!(Engine::new(&b, &EngineSettings::default(), &bad).is_err());
 }
 
 #[test]

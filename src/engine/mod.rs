@@ -9,7 +9,9 @@
 //!   lambda that meets the ground at `w + c` (so wheelbase and trail are exactly the
 //!   parameters), and a revolute front axle;
 //! - each wheel touches a fixed ground through contact, at the exact lowest point of a
-//!   knife-edge rim or of a toroidal tyre of crown radius rho (see [`contact`]).
+//!   knife-edge rim or of a toroidal tyre of crown radius rho (module `contact`: the
+//!   narrow phase only detects the pair, a `PhysicsHooks::modify_solver_contacts` hook puts
+//!   the solver contact at the exact point).
 //!
 //! Frames and signs: world x forward, y left, z up (see `crate::bicycle::geometry`); every
 //! public angle is in the benchmark convention: roll positive = lean right, steer positive =
@@ -19,11 +21,11 @@
 //! ([`Drive`]). The torques reported in [`EngineState`] are *measured* from the angular-momentum
 //! balance of the driven bodies, not echoed from the inputs.
 //!
-//! Submodules: `build` (scene and initial state), [`contact`] (tyre geometry and the contact
+//! Submodules: `build` (scene and initial state), `contact` (tyre geometry and the contact
 //! hook), `measure` (state read-out), `convert` (nalgebra <-> glam).
 
 mod build;
-pub mod contact;
+mod contact;
 mod convert;
 mod measure;
 
@@ -130,9 +132,11 @@ pub enum SteerInput {
     Torque(f64),
 }
 
-/// Bandwidth of the steer and drive servos, rad/s. Both are implicit (rapier's joint springs
-/// and damping are backward Euler), so a bandwidth near 1/substep is stable; it only sets how
-/// stiffly the target is held.
+/// Bandwidth of the steer and drive servos, rad/s. Both are implicit (rapier's multibody joint
+/// springs and damping are backward Euler, unconditionally stable), so a bandwidth well above
+/// 1/substep is allowed: at 4e4 rad/s (10 per 0.25 ms substep) the servo behaves almost like
+/// a constraint, tracking a 0.05 rad, 1 Hz steer sine to 0.03 % RMS, while its torque acts on
+/// both bodies like a real motor's. It is a property of the servo, not fitted to any model.
 pub const SERVO_BANDWIDTH: f64 = 4.0e4;
 
 /// State of the bicycle after a step. Angles public convention; vectors in the world frame
@@ -250,6 +254,8 @@ pub struct Engine {
     steer_gains: (f64, f64),
     /// Drive servo: damping (N m s/rad) and target spin rate (rad/s), when driven.
     drive: Option<(f64, f64)>,
+    /// Steps taken (time = steps x dt, without accumulated rounding).
+    steps: u64,
     time: f64,
     steer_torque: f64,
     drive_torque: f64,
@@ -301,6 +307,7 @@ impl Engine {
             steer_input: SteerInput::Free,
             steer_gains,
             drive,
+            steps: 0,
             time: 0.0,
             steer_torque: 0.0,
             drive_torque: 0.0,
@@ -337,7 +344,8 @@ impl Engine {
             )
         });
         self.scene.world.step_with_events(&self.scene.hook, &());
-        self.time += self.settings.dt;
+        self.steps += 1;
+        self.time = self.steps as f64 * self.settings.dt;
         if !self.scene.world.quarantine().is_empty() {
             return Err(self.fail("a body's pose or velocity (rapier quarantined it)".into()));
         }
