@@ -199,8 +199,24 @@ fn upright_without_kick_stays_upright_for_10_s() {
         SteerInput::Free,
     );
     let max_roll = h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max);
-    eprintln!("upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad");
+    // Normal forces against the static lever rule: N_F = m g x_T / w, N_R = m g - N_F.
+    let b = presets::benchmark();
+    let mp = b.mass_properties();
+    let weight = mp.total_mass * b.gravity;
+    let n_front = weight * mp.x / b.wheelbase;
+    let end = h.last().unwrap();
+    let err_n = ((end.front_normal_force - n_front).abs() / n_front)
+        .max((end.rear_normal_force - (weight - n_front)).abs() / (weight - n_front));
+    eprintln!(
+        "upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad; normal forces {:.3} / {:.3} N vs lever rule {:.3} / {:.3} N ({:.3} %)",
+        end.rear_normal_force,
+        end.front_normal_force,
+        weight - n_front,
+        n_front,
+        100.0 * err_n
+    );
     assert!(max_roll < 1e-6);
+    assert!(err_n < 1e-3);
 }
 
 #[test]
