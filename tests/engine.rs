@@ -531,3 +531,47 @@ fn huang_preset_runs() {
     );
     assert!(st.speed > 4.9 && st.constraint_error < 1e-9);
 }
+
+/// Speed in [lo, hi] where `f` changes sign, by bisection.
+fn bisect(mut lo: f64, mut hi: f64, iters: usize, f: impl Fn(f64) -> f64) -> f64 {
+    let f_lo = f(lo);
+    for _ in 0..iters {
+        let mid = 0.5 * (lo + hi);
+        if f(mid).signum() == f_lo.signum() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn weave_and_capsize_speeds_match_meijaard() {
+    let s = EngineSettings::default();
+    // Weave speed: where the fitted weave pair's real part crosses zero.
+    let weave_re = |v: f64| {
+        let h = run(kick(v), s, 3.0, SteerInput::Free);
+        weave(&fitted_eigenvalues(&h, 10, s.dt)).0
+    };
+    // Capsize speed: where the fitted real mode nearest zero (the capsize mode) crosses zero.
+    let capsize = |v: f64| {
+        let h = run(kick(v), s, 4.0, SteerInput::Free);
+        let eigs = fitted_eigenvalues(&h, 10, s.dt);
+        eigs.iter()
+            .filter(|e| e.1.abs() < 1e-9)
+            .map(|e| e.0)
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .expect("real mode")
+    };
+    let vw = bisect(4.0, 4.6, 9, weave_re);
+    let vc = bisect(5.6, 6.6, 9, capsize);
+    let (vw0, vc0) = (4.29238253634111, 6.02426201538837);
+    eprintln!(
+        "weave speed {vw:.4} m/s vs {vw0:.4} ({:+.2} %), capsize speed {vc:.4} vs {vc0:.4} ({:+.2} %)",
+        100.0 * (vw - vw0) / vw0,
+        100.0 * (vc - vc0) / vc0
+    );
+    assert!((vw - vw0).abs() / vw0 < 0.005);
+    assert!((vc - vc0).abs() / vc0 < 0.01);
+}
