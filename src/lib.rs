@@ -4,7 +4,7 @@
 //! [`engine`]) -> time series -> [`compare`] -> report and trace ([`record`]).
 #![warn(missing_docs)]
 
-pub mod analytic;
 pub mod bicycle;
-pub mod engine;
 pub mod trace;
+pub mod analytic;
+pub mod engine;
