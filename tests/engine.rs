@@ -183,7 +183,7 @@ fn capsize_grows_slowly_at_7_m_s() {
         at(t2)
     );
     assert!(rate > 0.0 && at(t1).signum() == at(t2).signum());
-    assert!((rate - 0.10268170574766).abs() < 0.02);
+    assert!((rate - 0.10268170574766).abs() / 0.10268170574766 < 0.05);
 }
 
 #[test]
@@ -199,8 +199,24 @@ fn upright_without_kick_stays_upright_for_10_s() {
         SteerInput::Free,
     );
     let max_roll = h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max);
-    eprintln!("upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad");
+    // Normal forces against the static lever rule: N_F = m g x_T / w, N_R = m g - N_F.
+    let b = presets::benchmark();
+    let mp = b.mass_properties();
+    let weight = mp.total_mass * b.gravity;
+    let n_front = weight * mp.x / b.wheelbase;
+    let end = h.last().unwrap();
+    let err_n = ((end.front_normal_force - n_front).abs() / n_front)
+        .max((end.rear_normal_force - (weight - n_front)).abs() / (weight - n_front));
+    eprintln!(
+        "upright 10 s at 5 m/s: max |roll| {max_roll:.2e} rad; normal forces {:.3} / {:.3} N vs lever rule {:.3} / {:.3} N ({:.3} %)",
+        end.rear_normal_force,
+        end.front_normal_force,
+        weight - n_front,
+        n_front,
+        100.0 * err_n
+    );
     assert!(max_roll < 1e-6);
+    assert!(err_n < 1e-3);
 }
 
 #[test]
@@ -467,6 +483,40 @@ fn substep_study() {
 }
 
 #[test]
+fn bad_settings_are_rejected() {
+    let b = presets::benchmark();
+    let init = InitialState::default();
+    for s in [
+        EngineSettings {
+            dt: 0.0,
+            ..Default::default()
+        },
+        EngineSettings {
+            substeps: 0,
+            ..Default::default()
+        },
+        EngineSettings {
+            friction: f64::NAN,
+            ..Default::default()
+        },
+        EngineSettings {
+            tyre_crown_radius: 0.5,
+            ..Default::default()
+        },
+    ] {
+        assert!(matches!(
+            Engine::new(&b, &s, &init),
+            Err(EngineError::InvalidSetting { .. })
+        ));
+    }
+    let bad = InitialState {
+        roll: f64::INFINITY,
+        ..Default::default()
+    };
+    assert!(Engine::new(&b, &EngineSettings::default(), &bad).is_err());
+}
+
+#[test]
 fn huang_preset_runs() {
     // Vertical steer axis, zero trail, light wheels: not self-stable, but it must simulate.
     let b = presets::huang();
@@ -480,4 +530,48 @@ fn huang_preset_runs() {
         st.roll, st.steer, st.speed
     );
     assert!(st.speed > 4.9 && st.constraint_error < 1e-9);
+}
+
+/// Speed in [lo, hi] where `f` changes sign, by bisection.
+fn bisect(mut lo: f64, mut hi: f64, iters: usize, f: impl Fn(f64) -> f64) -> f64 {
+    let f_lo = f(lo);
+    for _ in 0..iters {
+        let mid = 0.5 * (lo + hi);
+        if f(mid).signum() == f_lo.signum() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn weave_and_capsize_speeds_match_meijaard() {
+    let s = EngineSettings::default();
+    // Weave speed: where the fitted weave pair's real part crosses zero.
+    let weave_re = |v: f64| {
+        let h = run(kick(v), s, 3.0, SteerInput::Free);
+        weave(&fitted_eigenvalues(&h, 10, s.dt)).0
+    };
+    // Capsize speed: where the fitted real mode nearest zero (the capsize mode) crosses zero.
+    let capsize = |v: f64| {
+        let h = run(kick(v), s, 4.0, SteerInput::Free);
+        let eigs = fitted_eigenvalues(&h, 10, s.dt);
+        eigs.iter()
+            .filter(|e| e.1.abs() < 1e-9)
+            .map(|e| e.0)
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .expect("real mode")
+    };
+    let vw = bisect(4.0, 4.6, 9, weave_re);
+    let vc = bisect(5.6, 6.6, 9, capsize);
+    let (vw0, vc0) = (4.29238253634111, 6.02426201538837);
+    eprintln!(
+        "weave speed {vw:.4} m/s vs {vw0:.4} ({:+.2} %), capsize speed {vc:.4} vs {vc0:.4} ({:+.2} %)",
+        100.0 * (vw - vw0) / vw0,
+        100.0 * (vc - vc0) / vc0
+    );
+    assert!((vw - vw0).abs() / vw0 < 0.005);
+    assert!((vc - vc0).abs() / vc0 < 0.01);
 }
