@@ -484,6 +484,9 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
                 );
             }
         }
+        // Ghosts stand on both wheels: the exact pitch for their roll and steer, each solve
+        // warm-started from the previous sample's.
+        let mut pitch = 0.0;
         let poses = idx
             .iter()
             .filter(|&&k| k < t.len())
@@ -496,10 +499,11 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
                     steer: t.steer[k],
                     pitch: 0.0,
                 };
-                let pitch = geometry::pitch_for_contact(
+                pitch = geometry::pitch_for_contact_from(
                     &geo,
                     q.roll.clamp(-1.2, 1.2),
                     q.steer.clamp(-1.2, 1.2),
+                    pitch,
                 )
                 .unwrap_or(0.0);
                 geometry::pose(&geo, &Configuration { pitch, ..q })

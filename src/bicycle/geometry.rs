@@ -179,6 +179,12 @@ pub fn pose(geo: &FrameGeometry, q: &Configuration) -> BicyclePose {
 /// assumption). Returns `None` when there is no contact configuration near upright (e.g. a
 /// steer of 90 deg with a large lean).
 pub fn pitch_for_contact(geo: &FrameGeometry, roll: f64, steer: f64) -> Option<f64> {
+    pitch_for_contact_from(geo, roll, steer, 0.0)
+}
+
+/// [`pitch_for_contact`] starting Newton's method from `guess` (e.g. the previous sample's
+/// pitch, which makes a time series cheap: one or two iterations a sample).
+pub fn pitch_for_contact_from(geo: &FrameGeometry, roll: f64, steer: f64, guess: f64) -> Option<f64> {
     let height = |pitch: f64| {
         let q = Configuration {
             roll,
@@ -188,7 +194,7 @@ pub fn pitch_for_contact(geo: &FrameGeometry, roll: f64, steer: f64) -> Option<f
         };
         pose(geo, &q).front_contact.z
     };
-    let mut pitch = 0.0;
+    let mut pitch = if guess.is_finite() { guess } else { 0.0 };
     for _ in 0..50 {
         let f = height(pitch);
         if f.abs() < 1e-14 {
