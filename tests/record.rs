@@ -271,3 +271,33 @@ fn write_sample() {
     let s = record::record(&trace, &RecordSettings::file(&path)).unwrap();
     println!("{path}: {:?} bytes in {:?}", s.file_bytes, s.elapsed);
 }
+
+/// Streams to a viewer that is already running: `VIEWER_URL=127.0.0.1:9877 cargo test
+/// --release --test record -- --ignored connect_to_a_running_viewer` (start one with
+/// `rerun --headless --port 9877`).
+#[test]
+#[ignore]
+fn connect_to_a_running_viewer() {
+    let url = std::env::var("VIEWER_URL").unwrap_or_default();
+    let trace = demo::circle_run(2.0, 0.01, &["huang"]);
+    let s = record::record(&trace, &RecordSettings::new(record::Sink::Connect(url))).unwrap();
+    assert_eq!(s.samples, 201);
+}
+
+#[test]
+fn connect_without_a_viewer_fails_fast_with_a_hint() {
+    // Port 9 (discard) is essentially never a Rerun viewer; nothing listens on it here.
+    let trace = demo::circle_run(0.1, 0.02, &[]);
+    let t0 = std::time::Instant::now();
+    let e = record::record(
+        &trace,
+        &RecordSettings::new(record::Sink::Connect("127.0.0.1:9".into())),
+    )
+    .unwrap_err();
+    assert!(t0.elapsed().as_secs() < 10, "took {:?}", t0.elapsed());
+    let msg = e.to_string();
+    assert!(
+        matches!(e, RecordError::Viewer(_)) && msg.contains("pip install rerun-sdk==0.36.*"),
+        "{msg}"
+    );
+}

@@ -54,7 +54,7 @@ pub const INSTALL_HINT: &str =
     "install the viewer with `pip install rerun-sdk==0.36.*` or `cargo install rerun-cli --version 0.36.*`";
 
 /// How long a live viewer may take to accept the data before recording gives up.
-const VIEWER_FLUSH_TIMEOUT: Duration = Duration::from_secs(60);
+const VIEWER_FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Where the recording goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -414,26 +414,18 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
             let stream = builder
                 .spawn()
                 .map_err(|e| RecordError::Viewer(format!("cannot start the viewer: {e}")))?;
-            send_blueprint(&stream)?;
-            summary.notes = log_run(&stream, trace, &plan)?;
-            stream
-                .flush_with_timeout(VIEWER_FLUSH_TIMEOUT)
-                .map_err(|e| {
-                    RecordError::Viewer(format!("the viewer did not take the data: {e}"))
-                })?;
+            summary.notes =
+                stream_live(stream, trace, &plan, &send_blueprint, "the spawned viewer")?;
         }
         Sink::Connect(addr) => {
             let url = connect_url(addr);
+            // Without a listener the SDK would retry, and block forever when the stream is
+            // dropped: fail fast instead, with the way out.
+            probe_viewer(&url)?;
             let stream = builder.connect_grpc_opts(url.clone()).map_err(|e| {
                 RecordError::Viewer(format!("cannot connect to a viewer at {url}: {e}"))
             })?;
-            send_blueprint(&stream)?;
-            summary.notes = log_run(&stream, trace, &plan)?;
-            stream.flush_with_timeout(VIEWER_FLUSH_TIMEOUT).map_err(|e| {
-                RecordError::Viewer(format!(
-                    "no viewer took the data at {url} ({e}); start one with `rerun` ({INSTALL_HINT})"
-                ))
-            })?;
+            summary.notes = stream_live(stream, trace, &plan, &send_blueprint, &url)?;
         }
     }
     summary.elapsed = start.elapsed();
@@ -485,6 +477,77 @@ fn camera_for(trace: &RunTrace) -> Option<blueprint::Camera> {
         look_target: f(target),
         tracking: Some(entity),
     })
+}
+
+/// Logs the run to a live viewer and waits until it has taken the data.
+///
+/// The SDK's gRPC client blocks forever on drop while it holds undelivered data (a viewer that
+/// went away). On any failure the stream is therefore dropped on a detached thread, so the
+/// caller gets its error at once; that thread ends with the process.
+fn stream_live(
+    stream: RecordingStream,
+    trace: &RunTrace,
+    plan: &Plan,
+    send_blueprint: &dyn Fn(&RecordingStream) -> Result<(), RecordError>,
+    target: &str,
+) -> Result<Vec<String>, RecordError> {
+    let result = send_blueprint(&stream)
+        .and_then(|()| log_run(&stream, trace, plan))
+        .and_then(|notes| {
+            stream
+                .flush_with_timeout(VIEWER_FLUSH_TIMEOUT)
+                .map(|()| notes)
+                .map_err(|e| {
+                    RecordError::Viewer(format!(
+                "{target} did not take the data ({e}); is a viewer running? start one with `rerun` \
+                 ({INSTALL_HINT})"
+            ))
+                })
+        });
+    if result.is_ok() {
+        drop(stream);
+    } else {
+        std::thread::spawn(move || drop(stream));
+    }
+    result
+}
+
+/// Checks that something accepts TCP connections at the host and port of a viewer URL.
+fn probe_viewer(url: &str) -> Result<(), RecordError> {
+    use std::net::{TcpStream, ToSocketAddrs as _};
+    let fail = |why: String| {
+        RecordError::Viewer(format!(
+            "no Rerun viewer is listening at {url} ({why}); start one with `rerun` ({INSTALL_HINT}), \
+             or record to an .rrd file"
+        ))
+    };
+    let rest = url.split_once("://").map_or(url, |(_, r)| r);
+    let authority = rest.split('/').next().unwrap_or(rest);
+    let default_port = if url.starts_with("rerun+https") {
+        443
+    } else {
+        80
+    };
+    let with_port = if authority
+        .rsplit_once(':')
+        .is_some_and(|(_, p)| p.parse::<u16>().is_ok())
+    {
+        authority.to_owned()
+    } else {
+        format!("{authority}:{default_port}")
+    };
+    let addrs: Vec<_> = with_port
+        .to_socket_addrs()
+        .map_err(|e| fail(e.to_string()))?
+        .collect();
+    let mut last = String::from("no address");
+    for a in addrs {
+        match TcpStream::connect_timeout(&a, Duration::from_secs(3)) {
+            Ok(_) => return Ok(()),
+            Err(e) => last = e.to_string(),
+        }
+    }
+    Err(fail(last))
 }
 
 /// A viewer URL from what the user typed: empty is rerun's default, `host:port` gets the
