@@ -769,7 +769,7 @@ impl BikeStyle {
         BikeStyle {
             frame: [225, 225, 225, 255],
             wheel: [200, 200, 200, 255],
-            rider: [200, 200, 210, 150],
+            rider: [200, 200, 210, 90],
             rider_fill: FillMode::Solid,
             thickness: 1.0,
             details: true,
