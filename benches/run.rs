@@ -19,6 +19,7 @@ fn bench_run(c: &mut Criterion) {
     let mut g = c.benchmark_group("default scene");
     g.sample_size(10);
     g.bench_function("run (engine + models + comparison)", |b| b.iter(|| run::run(&scene, &opts).expect("run")));
+    g.bench_function("trace only (to_trace)", |b| b.iter(|| report::to_trace(&out)));
     g.bench_function("trace + record to .rrd", |b| {
         b.iter(|| record::record(&report::to_trace(&out), &settings).expect("record"))
     });

@@ -348,12 +348,6 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         };
         add("plot/roll/engine".into(), "engine", "rad", col(&|s| s.roll));
         add(
-            "plot/roll_rate/engine".into(),
-            "engine",
-            "rad/s",
-            col(&|s| s.roll_rate),
-        );
-        add(
             "plot/steer/engine".into(),
             "engine",
             "rad",
@@ -402,18 +396,6 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
             "m/s",
             col(&|s| s.front_slip[0]),
         );
-        add(
-            "plot/contact/lateral_friction/rear".into(),
-            "rear",
-            "N",
-            col(&|s| s.rear_friction[0]),
-        );
-        add(
-            "plot/contact/lateral_friction/front".into(),
-            "front",
-            "N",
-            col(&|s| s.front_friction[0]),
-        );
         let cmd: Vec<f64> = idx.iter().map(|&k| e.steer_command[k]).collect();
         if cmd.iter().any(|c| c.is_finite()) {
             add("plot/steer/command".into(), "command", "rad", cmd);
@@ -431,12 +413,6 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
             &m.name,
             "rad",
             idx.iter().map(|&k| get(&t.roll, k)).collect(),
-        );
-        add(
-            format!("plot/roll_rate/{}", m.name),
-            &m.name,
-            "rad/s",
-            idx.iter().map(|&k| get(&t.roll_rate, k)).collect(),
         );
         add(
             format!("plot/steer/{}", m.name),
@@ -459,29 +435,16 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
             );
         }
         if let Some(e) = &out.engine {
-            for (state, f) in [
-                ("roll", &t.roll),
-                ("yaw", &t.yaw),
-                ("roll_rate", &t.roll_rate),
-            ] {
+            for (state, f) in [("roll", &t.roll), ("yaw", &t.yaw)] {
                 let vals = idx
                     .iter()
                     .map(|&k| {
                         let s = &e.states[k];
-                        let r = match state {
-                            "roll" => s.roll,
-                            "yaw" => s.yaw,
-                            _ => s.roll_rate,
-                        };
+                        let r = if state == "roll" { s.roll } else { s.yaw };
                         get(f, k) - r
                     })
                     .collect();
-                add(
-                    format!("plot/error/{}/{state}", m.name),
-                    &m.name,
-                    if state == "roll_rate" { "rad/s" } else { "rad" },
-                    vals,
-                );
+                add(format!("plot/error/{}/{state}", m.name), &m.name, "rad", vals);
             }
         }
         // Ghosts stand on both wheels: the exact pitch for their roll and steer, each solve
