@@ -195,8 +195,8 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         })))
     };
     // Fail before the run on any unwritable output.
-    if let Some(Sink::File(p)) = &sink {
-        record::check_output_path(p)?;
+    if let Some(sink) = &sink {
+        record::check_sink(sink)?;
     }
     for p in [&args.csv, &args.json].into_iter().flatten() {
         report::check_writable(p)

@@ -513,6 +513,22 @@ fn stream_live(
 }
 
 /// Checks that something accepts TCP connections at the host and port of a viewer URL.
+/// Check, before a run starts, that the sink can take a recording: the file can be written,
+/// `rerun` is on PATH for [`Sink::Spawn`], a viewer listens for [`Sink::Connect`].
+pub fn check_sink(sink: &Sink) -> Result<(), RecordError> {
+    match sink {
+        Sink::File(path) => check_output_path(path),
+        Sink::Spawn => match find_on_path("rerun") {
+            Some(_) => Ok(()),
+            None => Err(RecordError::Viewer(format!(
+                "cannot open the Rerun viewer: no `rerun` executable on PATH; {INSTALL_HINT}, \
+                 or record to a file with an .rrd path"
+            ))),
+        },
+        Sink::Connect(addr) => probe_viewer(&connect_url(addr)),
+    }
+}
+
 fn probe_viewer(url: &str) -> Result<(), RecordError> {
     use std::net::{TcpStream, ToSocketAddrs as _};
     let fail = |why: String| {
