@@ -9,7 +9,9 @@ use bikecheck::scene::LoadedScene;
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn bench_run(c: &mut Criterion) {
-    let scene = LoadedScene::embedded("huang_balance").expect("embedded").expect("valid");
+    let scene = LoadedScene::embedded("huang_balance")
+        .expect("embedded")
+        .expect("valid");
     let opts = RunOptions::default();
     let out = run::run(&scene, &opts).expect("run");
     let trace = report::to_trace(&out);
@@ -18,8 +20,12 @@ fn bench_run(c: &mut Criterion) {
     let settings = RecordSettings::file(dir.join("bench.rrd"));
     let mut g = c.benchmark_group("default scene");
     g.sample_size(10);
-    g.bench_function("run (engine + models + comparison)", |b| b.iter(|| run::run(&scene, &opts).expect("run")));
-    g.bench_function("trace only (to_trace)", |b| b.iter(|| report::to_trace(&out)));
+    g.bench_function("run (engine + models + comparison)", |b| {
+        b.iter(|| run::run(&scene, &opts).expect("run"))
+    });
+    g.bench_function("trace only (to_trace)", |b| {
+        b.iter(|| report::to_trace(&out))
+    });
     g.bench_function("trace + record to .rrd", |b| {
         b.iter(|| record::record(&report::to_trace(&out), &settings).expect("record"))
     });

@@ -444,7 +444,12 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
                         get(f, k) - r
                     })
                     .collect();
-                add(format!("plot/error/{}/{state}", m.name), &m.name, "rad", vals);
+                add(
+                    format!("plot/error/{}/{state}", m.name),
+                    &m.name,
+                    "rad",
+                    vals,
+                );
             }
         }
         // Ghosts stand on both wheels: the exact pitch for their roll and steer, each solve

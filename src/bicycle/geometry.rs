@@ -184,7 +184,12 @@ pub fn pitch_for_contact(geo: &FrameGeometry, roll: f64, steer: f64) -> Option<f
 
 /// [`pitch_for_contact`] starting Newton's method from `guess` (e.g. the previous sample's
 /// pitch, which makes a time series cheap: one or two iterations a sample).
-pub fn pitch_for_contact_from(geo: &FrameGeometry, roll: f64, steer: f64, guess: f64) -> Option<f64> {
+pub fn pitch_for_contact_from(
+    geo: &FrameGeometry,
+    roll: f64,
+    steer: f64,
+    guess: f64,
+) -> Option<f64> {
     let height = |pitch: f64| {
         let q = Configuration {
             roll,

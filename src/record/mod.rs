@@ -432,15 +432,12 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
     Ok(summary)
 }
 
-/// The 3D camera: behind and to the right of the bicycle's start, above the rider, following
-/// the engine's rear frame so the bicycle stays the size of a bicycle on screen however far it
-/// rides. Without engine poses, the first ghost is followed.
+/// The 3D camera: behind and to the right of the bicycle's start, above the rider. With an
+/// engine run the view looks through [`CHASE_CAMERA`], which follows the bicycle; without one,
+/// the first ghost is tracked.
 fn camera_for(trace: &RunTrace) -> Option<blueprint::Camera> {
     let (poses, entity) = if !trace.engine_poses.is_empty() {
-        (
-            &trace.engine_poses,
-            format!("/{}/engine/rear_frame/tubes", blueprint::WORLD),
-        )
+        (&trace.engine_poses, format!("/{CHASE_CAMERA}"))
     } else {
         let (name, poses) = trace.ghost_poses.first()?;
         (
@@ -704,6 +701,7 @@ fn log_run(
         let poses = plan.pick(&trace.engine_poses);
         notes.extend(log_bike_motion(rec, plan, &base, &poses, "engine")?);
         log_contacts(rec, plan, &base, &poses, &style)?;
+        log_chase_camera(rec, plan, trace, &poses)?;
     }
     if !trace.mass_centre.is_empty() {
         let path = format!("{}/engine/mass_centre", blueprint::WORLD);
@@ -872,6 +870,61 @@ fn log_bike_shapes(
                 .with_colors([Color::from_rgb(255, 160, 0)]),
         )?;
     }
+    Ok(())
+}
+
+/// Entity of the chase camera the 3D view looks through.
+pub const CHASE_CAMERA: &str = "world/chase_camera";
+
+/// A pinhole camera that rides behind and to the right of the engine bicycle, above the rider,
+/// looking at its middle along its current heading. The 3D view tracks it, so the bicycle stays
+/// framed however far it rides (tracking a body instead makes the viewer zoom to its bounds).
+fn log_chase_camera(
+    rec: &RecordingStream,
+    plan: &Plan,
+    trace: &RunTrace,
+    poses: &[BicyclePose],
+) -> Result<(), RecordError> {
+    use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+    let w = trace.bicycle.wheelbase.abs().clamp(0.3, 5.0);
+    let mut last = (Vector3::zeros(), UnitQuaternion::identity());
+    let mut translations = Vec::with_capacity(poses.len());
+    let mut rotations = Vec::with_capacity(poses.len());
+    for p in poses {
+        let hub = p.rear_frame.translation.vector;
+        let fwd = p.rear_frame.rotation * Vector3::x();
+        let fwd = Vector3::new(fwd.x, fwd.y, 0.0).try_normalize(1e-9);
+        if let (Some(fwd), true) = (fwd, hub.iter().all(|c| c.is_finite())) {
+            let right = Vector3::new(fwd.y, -fwd.x, 0.0);
+            let target = hub + fwd * (0.5 * w) + Vector3::new(0.0, 0.0, 0.3);
+            let eye =
+                target - fwd * (2.5 * w) + right * (3.0 * w) + Vector3::new(0.0, 0.0, 1.8 * w);
+            // Camera axes (rerun's default RDF: x right, y down, z forward) in the world.
+            let z = (target - eye).normalize();
+            let x = z.cross(&Vector3::z()).normalize();
+            let y = z.cross(&x);
+            let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+            last = (eye, UnitQuaternion::from_rotation_matrix(&rot));
+        }
+        let (eye, q) = last;
+        translations.push([eye.x as f32, eye.y as f32, eye.z as f32]);
+        let c = q.coords;
+        rotations.push(rerun::Quaternion::from_xyzw([
+            c.x as f32, c.y as f32, c.z as f32, c.w as f32,
+        ]));
+    }
+    rec.log_static(
+        CHASE_CAMERA,
+        &rerun::Pinhole::from_fov_and_aspect_ratio(0.9, 1.6).with_image_plane_distance(0.05),
+    )?;
+    plan.send(
+        rec,
+        CHASE_CAMERA,
+        Transform3D::update_fields()
+            .with_many_translation(translations)
+            .with_many_quaternion(rotations)
+            .columns_of_unit_batches()?,
+    )?;
     Ok(())
 }
 

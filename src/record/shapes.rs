@@ -25,6 +25,8 @@ pub fn source_colour(source: &str) -> [u8; 3] {
     match source.to_ascii_lowercase().as_str() {
         "engine" | "rapier" => [235, 235, 235],
         "huang" => [255, 127, 14],
+        // The other reading of Huang's I_xx: same family, a clearly different hue.
+        "huang_as_published" => [230, 70, 190],
         "astrom" | "åström" | "aström" => [31, 160, 255],
         "whipple" | "linear" | "benchmark" => [44, 200, 60],
         "carvallo" => [214, 39, 40],
