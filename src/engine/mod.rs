@@ -571,7 +571,16 @@ impl Engine {
             roll: rates.roll,
             roll_rate: rates.roll_rate,
             steer: -q_steer,
-            steer_rate: -qd[scene.dofs.steer],
+            steer_rate: match self.steer_input {
+                // Under the implicit servo rapier's stored generalised velocity of the steer
+                // joint is not the rate its angle moves at (measured: about 1/65 of it for the
+                // huang bicycle at 1 ms), so the servoed steer rate is the angle's change over
+                // the step, which is what the bicycle did.
+                SteerInput::Angle { .. } if self.steps > 0 => {
+                    (-q_steer - self.last.steer) / self.settings.dt
+                }
+                _ => -qd[scene.dofs.steer],
+            },
             yaw: rates.yaw,
             yaw_rate: rates.yaw_rate,
             pitch: rates.pitch,
