@@ -331,21 +331,6 @@ pub fn progress_bar(enabled: bool, len: u64, what: &str) -> Option<indicatif::Pr
     Some(b)
 }
 
-fn from_whipple(r: crate::analytic::whipple::TimeResponse) -> Trajectory {
-    Trajectory {
-        time: r.time,
-        roll: r.roll,
-        roll_rate: r.roll_rate,
-        steer: r.steer,
-        steer_rate: r.steer_rate,
-        yaw: r.yaw,
-        yaw_rate: r.yaw_rate,
-        x: r.x,
-        y: r.y,
-        steer_torque: r.steer_torque,
-    }
-}
-
 /// The roll row of the linear Whipple model with the steer as input (steer torque free to be
 /// whatever the steer needs).
 struct WhippleRollRow<'a>(&'a WhippleModel);
@@ -374,6 +359,171 @@ impl roll_model::RollModel for WhippleRollRow<'_> {
     }
 }
 
+/// What a model run needs from the scene, shared by every model.
+struct ModelContext<'a> {
+    scene: &'a LoadedScene,
+    dt: f64,
+    n: usize,
+    /// The engine's measured steer, when the drive is replay.
+    history: Option<&'a dyn SteerSignal>,
+    rider: Option<&'a Rider>,
+    /// The scene's prescribed steer signal (prescribed scenes only).
+    prescribed: Option<SignalSteer>,
+}
+
+/// A model's run: the drive used, what drove it, and its trajectory.
+type Driven = (DriveMode, String, Trajectory);
+
+impl ModelContext<'_> {
+    fn initial(&self) -> &crate::scene::InitialSpec {
+        &self.scene.scene.initial
+    }
+
+    /// A steer-input roll model on a steer history.
+    fn on_history(&self, m: &dyn roll_model::RollModel, h: &dyn SteerSignal) -> Trajectory {
+        let i = self.initial();
+        roll_model::simulate(
+            m,
+            i.speed,
+            i.roll,
+            i.roll_rate,
+            &SteerDriver::History(h),
+            self.dt,
+            self.n,
+        )
+    }
+
+    /// Replay of the engine's steer or the scene's rider on the model's own roll, whichever
+    /// applies; `None` when the scene has neither (the model then needs its own steer law).
+    fn replay_or_rider(&self, m: &dyn roll_model::RollModel, what: &str) -> Option<Driven> {
+        let i = self.initial();
+        if let Some(h) = self.history {
+            let note = format!("{what} fed the engine's measured steer");
+            return Some((DriveMode::Replay, note, self.on_history(m, h)));
+        }
+        let r = self
+            .rider
+            .filter(|_| matches!(self.scene.scene.steer, SteerSpec::Controller(_)))?;
+        let driver = SteerDriver::Rider(r, i.steer, i.steer_rate);
+        let tr = roll_model::simulate(m, i.speed, i.roll, i.roll_rate, &driver, self.dt, self.n);
+        Some((
+            DriveMode::ClosedLoop,
+            format!("{what} with the scene's rider on its own roll"),
+            tr,
+        ))
+    }
+
+    /// The steer held at its initial value (for models without a steer law of their own).
+    fn held_steer(&self) -> impl Fn(f64) -> SteerSample + Send + Sync {
+        let steer0 = self.initial().steer;
+        move |_t: f64| SteerSample {
+            angle: steer0,
+            rate: 0.0,
+            accel: 0.0,
+        }
+    }
+}
+
+fn run_huang(
+    c: &ModelContext<'_>,
+    bicycle: &Bicycle,
+    reading: InertiaReading,
+) -> anyhow::Result<Driven> {
+    let p = HuangParameters::from_bicycle(bicycle, reading)?;
+    if let Some(d) = c.replay_or_rider(&p, "eq 17") {
+        return Ok(d);
+    }
+    if let Some(s) = &c.prescribed {
+        return Ok((
+            DriveMode::ClosedLoop,
+            "eq 17 fed the prescribed steer".into(),
+            c.on_history(&p, s),
+        ));
+    }
+    let i = c.initial();
+    let init = ModelInitial {
+        speed: i.speed,
+        roll: i.roll,
+        roll_rate: i.roll_rate,
+        steer: i.steer,
+    };
+    let tr = huang::simulate(&p, &init, SteerLaw::Eq19, &c.held_steer(), c.dt, c.n);
+    Ok((
+        DriveMode::ClosedLoop,
+        "eq 17 with its own free-steer law, eq 19".into(),
+        tr,
+    ))
+}
+
+fn run_astrom(c: &ModelContext<'_>, bicycle: &Bicycle) -> anyhow::Result<Driven> {
+    let p = AstromParameters::from_bicycle(bicycle)?;
+    if let Some(d) = c.replay_or_rider(&p, "roll model") {
+        return Ok(d);
+    }
+    let i = c.initial();
+    // Prescribed steps are integrated exactly in Astrom's own momentum form.
+    if let Some(s) = &c.prescribed {
+        let tr = astrom::simulate(&p, i.speed, i.roll, i.roll_rate, s, c.dt, c.n);
+        return Ok((DriveMode::ClosedLoop, "fed the prescribed steer".into(), tr));
+    }
+    let tr = astrom::simulate(&p, i.speed, i.roll, i.roll_rate, &c.held_steer(), c.dt, c.n);
+    Ok((
+        DriveMode::ClosedLoop,
+        "no steer law of its own: steer held at its initial value".into(),
+        tr,
+    ))
+}
+
+fn run_whipple(
+    c: &ModelContext<'_>,
+    bicycle: &Bicycle,
+    signal: Option<&TimeSignal>,
+) -> anyhow::Result<Driven> {
+    let w = WhippleModel::from_bicycle(bicycle)?;
+    let i = c.initial();
+    let (v, dt, n) = (i.speed, c.dt, c.n);
+    let x0 = [i.roll, i.steer, i.roll_rate, i.steer_rate];
+    match (&c.scene.scene.steer, signal) {
+        // The Whipple model predicts its own steer: it always runs closed loop here.
+        (SteerSpec::Free, _) => {
+            let tr = w.free_response(v, x0, dt, n)?;
+            Ok((
+                DriveMode::ClosedLoop,
+                "free steer (steer torque 0): its own steer".into(),
+                tr,
+            ))
+        }
+        (SteerSpec::Torque { .. }, Some(s)) => {
+            let s = s.clone();
+            let tr = w.torque_response(v, x0, &move |t| [0.0, s.eval(t)[0]], dt, n)?;
+            Ok((DriveMode::ClosedLoop, "the scene's steer torque".into(), tr))
+        }
+        _ => {
+            if let Some(h) = c.history {
+                let tr = w.prescribed_steer_response(v, [i.roll, i.roll_rate], h, dt, n)?;
+                return Ok((
+                    DriveMode::Replay,
+                    "roll row fed the engine's measured steer".into(),
+                    tr,
+                ));
+            }
+            if let Some(d) = c.replay_or_rider(&WhippleRollRow(&w), "roll row") {
+                return Ok(d);
+            }
+            if let Some(s) = &c.prescribed {
+                let tr = w.prescribed_steer_response(v, [i.roll, i.roll_rate], s, dt, n)?;
+                return Ok((
+                    DriveMode::ClosedLoop,
+                    "roll row fed the prescribed steer".into(),
+                    tr,
+                ));
+            }
+            let tr = w.free_response(v, x0, dt, n)?;
+            Ok((DriveMode::ClosedLoop, "free steer".into(), tr))
+        }
+    }
+}
+
 /// Run one analytic model as the scene asks. Returns the drive used, a note and the trajectory.
 #[allow(clippy::too_many_arguments)]
 fn run_model(
@@ -386,226 +536,26 @@ fn run_model(
     rider: Option<&Rider>,
     signal: Option<&TimeSignal>,
     engine_steer: Option<&SampledSteer>,
-) -> anyhow::Result<(DriveMode, String, Trajectory)> {
-    let sc = &scene.scene;
-    let i = &sc.initial;
-    let v = i.speed;
-    let replay = drive == DriveMode::Replay && engine_steer.is_some();
-    let history: Option<&dyn SteerSignal> = if replay {
-        engine_steer.map(|s| s as &dyn SteerSignal)
-    } else {
-        None
-    };
+) -> anyhow::Result<Driven> {
+    let history = engine_steer
+        .filter(|_| drive == DriveMode::Replay)
+        .map(|s| s as &dyn SteerSignal);
     let prescribed = signal
-        .filter(|_| matches!(sc.steer, SteerSpec::Prescribed { .. }))
+        .filter(|_| matches!(scene.scene.steer, SteerSpec::Prescribed { .. }))
         .map(|s| SignalSteer(s.clone()));
-    let held = {
-        let steer0 = i.steer;
-        move |_t: f64| SteerSample {
-            angle: steer0,
-            rate: 0.0,
-            accel: 0.0,
-        }
+    let c = ModelContext {
+        scene,
+        dt,
+        n,
+        history,
+        rider,
+        prescribed,
     };
     match name {
-        "huang" | "huang_as_published" => {
-            let reading = if name == "huang" {
-                sc.models.huang_inertia
-            } else {
-                InertiaReading::AsPublished
-            };
-            let p = HuangParameters::from_bicycle(bicycle, reading)?;
-            if let Some(h) = history {
-                let tr = roll_model::simulate(
-                    &p,
-                    v,
-                    i.roll,
-                    i.roll_rate,
-                    &SteerDriver::History(h),
-                    dt,
-                    n,
-                );
-                return Ok((
-                    DriveMode::Replay,
-                    "eq 17 fed the engine's measured steer".into(),
-                    tr,
-                ));
-            }
-            match (&sc.steer, rider, &prescribed) {
-                (SteerSpec::Controller(_), Some(r), _) => {
-                    let tr = roll_model::simulate(
-                        &p,
-                        v,
-                        i.roll,
-                        i.roll_rate,
-                        &SteerDriver::Rider(r, i.steer, i.steer_rate),
-                        dt,
-                        n,
-                    );
-                    Ok((
-                        DriveMode::ClosedLoop,
-                        "eq 17 with the scene's rider on its own roll".into(),
-                        tr,
-                    ))
-                }
-                (SteerSpec::Prescribed { .. }, _, Some(s)) => {
-                    let tr = roll_model::simulate(
-                        &p,
-                        v,
-                        i.roll,
-                        i.roll_rate,
-                        &SteerDriver::History(s),
-                        dt,
-                        n,
-                    );
-                    Ok((
-                        DriveMode::ClosedLoop,
-                        "eq 17 fed the prescribed steer".into(),
-                        tr,
-                    ))
-                }
-                _ => {
-                    let init = ModelInitial {
-                        speed: v,
-                        roll: i.roll,
-                        roll_rate: i.roll_rate,
-                        steer: i.steer,
-                    };
-                    let tr = huang::simulate(&p, &init, SteerLaw::Eq19, &held, dt, n);
-                    Ok((
-                        DriveMode::ClosedLoop,
-                        "eq 17 with its own free-steer law, eq 19".into(),
-                        tr,
-                    ))
-                }
-            }
-        }
-        "astrom" => {
-            let p = AstromParameters::from_bicycle(bicycle)?;
-            if let Some(h) = history {
-                let tr = roll_model::simulate(
-                    &p,
-                    v,
-                    i.roll,
-                    i.roll_rate,
-                    &SteerDriver::History(h),
-                    dt,
-                    n,
-                );
-                return Ok((
-                    DriveMode::Replay,
-                    "fed the engine's measured steer".into(),
-                    tr,
-                ));
-            }
-            match (&sc.steer, rider, &prescribed) {
-                (SteerSpec::Controller(_), Some(r), _) => {
-                    let tr = roll_model::simulate(
-                        &p,
-                        v,
-                        i.roll,
-                        i.roll_rate,
-                        &SteerDriver::Rider(r, i.steer, i.steer_rate),
-                        dt,
-                        n,
-                    );
-                    Ok((
-                        DriveMode::ClosedLoop,
-                        "with the scene's rider on its own roll".into(),
-                        tr,
-                    ))
-                }
-                (SteerSpec::Prescribed { .. }, _, Some(s)) => {
-                    let tr = astrom::simulate(&p, v, i.roll, i.roll_rate, s, dt, n);
-                    Ok((DriveMode::ClosedLoop, "fed the prescribed steer".into(), tr))
-                }
-                _ => {
-                    let tr = astrom::simulate(&p, v, i.roll, i.roll_rate, &held, dt, n);
-                    Ok((
-                        DriveMode::ClosedLoop,
-                        "no steer law of its own: steer held at its initial value".into(),
-                        tr,
-                    ))
-                }
-            }
-        }
-        "whipple" => {
-            let w = WhippleModel::from_bicycle(bicycle)?;
-            let x0 = [i.roll, i.steer, i.roll_rate, i.steer_rate];
-            match &sc.steer {
-                SteerSpec::Free => {
-                    let tr = from_whipple(w.free_response(v, x0, dt, n)?);
-                    Ok((
-                        DriveMode::ClosedLoop,
-                        "free steer (steer torque 0): its own steer".into(),
-                        tr,
-                    ))
-                }
-                SteerSpec::Torque { .. } if signal.is_some() => {
-                    let s = signal.expect("checked").clone();
-                    let tr = from_whipple(w.torque_response(
-                        v,
-                        x0,
-                        &move |t| [0.0, s.eval(t)[0]],
-                        dt,
-                        n,
-                    )?);
-                    Ok((DriveMode::ClosedLoop, "the scene's steer torque".into(), tr))
-                }
-                _ => {
-                    if let Some(h) = history {
-                        let tr = from_whipple(w.prescribed_steer_response(
-                            v,
-                            [i.roll, i.roll_rate],
-                            h,
-                            dt,
-                            n,
-                        )?);
-                        return Ok((
-                            DriveMode::Replay,
-                            "roll row fed the engine's measured steer".into(),
-                            tr,
-                        ));
-                    }
-                    match (&sc.steer, rider, &prescribed) {
-                        (SteerSpec::Controller(_), Some(r), _) => {
-                            let tr = roll_model::simulate(
-                                &WhippleRollRow(&w),
-                                v,
-                                i.roll,
-                                i.roll_rate,
-                                &SteerDriver::Rider(r, i.steer, i.steer_rate),
-                                dt,
-                                n,
-                            );
-                            Ok((
-                                DriveMode::ClosedLoop,
-                                "roll row with the scene's rider on its own roll".into(),
-                                tr,
-                            ))
-                        }
-                        (SteerSpec::Prescribed { .. }, _, Some(s)) => {
-                            let tr = from_whipple(w.prescribed_steer_response(
-                                v,
-                                [i.roll, i.roll_rate],
-                                s,
-                                dt,
-                                n,
-                            )?);
-                            Ok((
-                                DriveMode::ClosedLoop,
-                                "roll row fed the prescribed steer".into(),
-                                tr,
-                            ))
-                        }
-                        _ => {
-                            let tr = from_whipple(w.free_response(v, x0, dt, n)?);
-                            Ok((DriveMode::ClosedLoop, "free steer".into(), tr))
-                        }
-                    }
-                }
-            }
-        }
+        "huang" => run_huang(&c, bicycle, scene.scene.models.huang_inertia),
+        "huang_as_published" => run_huang(&c, bicycle, InertiaReading::AsPublished),
+        "astrom" => run_astrom(&c, bicycle),
+        "whipple" => run_whipple(&c, bicycle, signal),
         other => anyhow::bail!("unknown model '{other}'"),
     }
 }

@@ -48,7 +48,7 @@ pub struct ModelError {
 }
 
 /// Time series of a model run on a fixed grid, public convention, SI units.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct Trajectory {
     /// Sample times, s.
     pub time: Vec<f64>,
@@ -88,6 +88,14 @@ impl Trajectory {
             x: v(),
             y: v(),
             steer_torque: Vec::new(),
+        }
+    }
+
+    /// An empty trajectory with room for `n` samples, steer torque included.
+    pub fn with_torque_capacity(n: usize) -> Self {
+        Trajectory {
+            steer_torque: Vec::with_capacity(n),
+            ..Self::with_capacity(n)
         }
     }
 

@@ -13,62 +13,11 @@ use crate::analytic::SteerSignal;
 /// Default time step of the responses, s (the scene's engine step).
 pub const DEFAULT_DT: f64 = 1e-3;
 
-/// Sampled time response. Every series has one value per sample time (`time`, s, from 0 in
-/// steps of `dt`). The integration stops early (shorter series) if the state stops being
-/// finite.
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
-pub struct TimeResponse {
-    /// Sample times, s.
-    pub time: Vec<f64>,
-    /// Rear-frame roll angle phi, rad, positive = lean right.
-    pub roll: Vec<f64>,
-    /// Roll rate phi', rad/s.
-    pub roll_rate: Vec<f64>,
-    /// Steer angle delta, rad, positive = steer right.
-    pub steer: Vec<f64>,
-    /// Steer rate delta', rad/s.
-    pub steer_rate: Vec<f64>,
-    /// Heading (yaw) of the rear frame psi, rad, positive = turned right (clockwise seen
-    /// from above), 0 at t = 0.
-    pub yaw: Vec<f64>,
-    /// Kinematic yaw rate psi' = (v delta + c delta') cos(lambda) / w, rad/s.
-    pub yaw_rate: Vec<f64>,
-    /// Rear contact point, world x (forward along the initial heading), m.
-    pub x: Vec<f64>,
-    /// Rear contact point, world y (to the left), m.
-    pub y: Vec<f64>,
-    /// Steer torque T_delta, N m: the applied one for a free or torque-driven response, the
-    /// one needed to follow the prescribed steer (steer row of eq. 5.1) otherwise.
-    pub steer_torque: Vec<f64>,
-}
-
-impl TimeResponse {
-    fn with_capacity(n: usize) -> Self {
-        let v = || Vec::with_capacity(n);
-        TimeResponse {
-            time: v(),
-            roll: v(),
-            roll_rate: v(),
-            steer: v(),
-            steer_rate: v(),
-            yaw: v(),
-            yaw_rate: v(),
-            x: v(),
-            y: v(),
-            steer_torque: v(),
-        }
-    }
-
-    /// Number of samples.
-    pub fn len(&self) -> usize {
-        self.time.len()
-    }
-
-    /// True if there are no samples.
-    pub fn is_empty(&self) -> bool {
-        self.time.is_empty()
-    }
-}
+/// Sampled time response: the analytic models' common [`Trajectory`](crate::analytic::Trajectory)
+/// (one value per sample time, `dt` apart from 0; shorter if the state stops being finite).
+/// `steer_torque` is the applied steer torque for a free or torque-driven response, and the one
+/// needed to follow the prescribed steer (steer row of eq. 5.1) otherwise.
+pub type TimeResponse = crate::analytic::Trajectory;
 
 /// Check the common arguments of the responses.
 fn check_args(v: f64, dt: f64, state: &[f64]) -> Result<(), ModelError> {
@@ -127,7 +76,7 @@ impl WhippleModel {
         };
         let start = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0];
         let states = integrate(rhs, start, dt, n);
-        let mut out = TimeResponse::with_capacity(states.len());
+        let mut out = TimeResponse::with_torque_capacity(states.len());
         for (k, s) in states.iter().enumerate() {
             let t = k as f64 * dt;
             out.time.push(t);
@@ -183,7 +132,7 @@ impl WhippleModel {
             [s[1], acc, psi_dot, v * cos, -v * sin]
         };
         let states = integrate(rhs, [roll0[0], roll0[1], 0.0, 0.0, 0.0], dt, n);
-        let mut out = TimeResponse::with_capacity(states.len());
+        let mut out = TimeResponse::with_torque_capacity(states.len());
         for (i, s) in states.iter().enumerate() {
             let t = i as f64 * dt;
             let st = steer.sample(t);
