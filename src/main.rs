@@ -59,6 +59,9 @@ enum Command {
     },
     /// List the embedded scenes with a one-line description each.
     Scenes,
+    /// Engine self-stability: eigenvalues identified from engine runs and the engine's weave
+    /// and capsize speeds, beside the linear Whipple model's.
+    Stability(bikecheck::stability::StabilityArgs),
 }
 
 #[derive(clap::Args, Default)]
@@ -259,6 +262,7 @@ fn main() {
         }) => cmd_eigen(&bicycle, &speeds, json, plot).map(|_| 0),
         Some(Command::Bicycle { bicycle, json }) => cmd_bicycle(&bicycle, json).map(|_| 0),
         Some(Command::Scenes) => cmd_scenes().map(|_| 0),
+        Some(Command::Stability(a)) => bikecheck::stability::run_command(a).map(|_| 0),
     };
     // Every stream and file is closed by now (dropped inside the commands): exiting is safe.
     match result {

@@ -1,0 +1,408 @@
+//! The `stability` command: argument parsing (clap), the study's orchestration with a
+//! progress bar, and its outputs (table or JSON, root-locus PNG).
+
+use super::report::{DtQuantity, SpeedRow, StudyReport};
+use super::richardson;
+use super::{
+    critical_near, critical_speeds, identify_at, sweep, theory_eigenvalues, Critical,
+    CriticalSpeed, EngineCritical, StudyError, StudySettings,
+};
+use crate::analytic::whipple::{Complex, EigenReport, WhippleModel};
+use crate::bicycle::{params_file, Bicycle};
+use crate::plot::{self, EigenMarker, MarkerSet};
+use anyhow::{bail, Context, Result};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Arguments of `bikecheck stability`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct StabilityArgs {
+    /// Preset name (benchmark, huang, tms), a BicycleParameters *Benchmark.txt file, or
+    /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides (e.g. `scene:tms`:
+    /// the two-mass skate with the small wheels the engine needs).
+    #[arg(long, default_value = "benchmark")]
+    pub bicycle: String,
+    /// Initial speeds START:STOP:STEP in m/s (inclusive).
+    #[arg(long, default_value = "2:8:0.25")]
+    pub speeds: String,
+    /// Engine time step, s.
+    #[arg(long, default_value_t = 1e-3, value_name = "S")]
+    pub dt: f64,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write a root-locus PNG with the engine's identified eigenvalues as markers.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Repeat the critical speeds and the eigenvalues at --reference-speed at 2 dt, dt and
+    /// dt / 2, with Richardson extrapolation to dt -> 0 and the observed order.
+    #[arg(long)]
+    pub dt_study: bool,
+    /// Speed of the dt study's eigenvalues, m/s.
+    #[arg(long, default_value_t = 5.0, value_name = "M/S")]
+    pub reference_speed: f64,
+    /// Initial roll-rate kick, rad/s (at most 0.05).
+    #[arg(long, default_value_t = StudySettings::default().kick, value_name = "RAD/S")]
+    pub kick: f64,
+    /// Length of the fit window, s.
+    #[arg(long, default_value_t = StudySettings::default().window, value_name = "S")]
+    pub window: f64,
+    /// Sample period of the fit, s.
+    #[arg(long, default_value_t = StudySettings::default().sample, value_name = "S")]
+    pub sample: f64,
+    /// The fit window ends when |roll| or |steer| exceeds this, rad.
+    #[arg(long, default_value_t = StudySettings::default().amplitude_limit, value_name = "RAD")]
+    pub amplitude_limit: f64,
+    /// Start of the fit window after release, s.
+    #[arg(long, default_value_t = StudySettings::default().skip, value_name = "S")]
+    pub skip: f64,
+    /// Recurrence order per channel (2 gives the four eigenvalues).
+    #[arg(long, default_value_t = StudySettings::default().order)]
+    pub order: usize,
+}
+
+/// Parse `START:STOP:STEP` (m/s, inclusive, STEP > 0, START > 0).
+pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
+    let bad = || {
+        anyhow::anyhow!("--speeds '{s}': expected START:STOP:STEP in m/s with 0 < START <= STOP and STEP > 0, e.g. 2:8:0.25")
+    };
+    let nums: Vec<f64> = s
+        .split(':')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    let [a, b, h] = nums[..] else {
+        return Err(bad());
+    };
+    if !(a.is_finite() && b.is_finite() && h.is_finite() && h > 0.0 && b >= a && a > 0.0) {
+        return Err(bad());
+    }
+    let n = ((b - a) / h + 1e-9).floor() as usize + 1;
+    if n > 10_000 {
+        bail!("--speeds '{s}': {n} speeds is too many for engine runs (at most 10000)");
+    }
+    Ok((0..n).map(|k| a + k as f64 * h).collect())
+}
+
+/// Resolve `--bicycle`: `scene:SPEC` takes the bicycle of a scene (embedded name or TOML file)
+/// with its overrides; anything else goes to [`params_file::resolve`].
+pub fn resolve_bicycle(spec: &str) -> Result<Bicycle> {
+    if let Some(scene) = spec.strip_prefix("scene:") {
+        let loaded = crate::scene::LoadedScene::load(scene)?;
+        return Ok(loaded.bicycle()?);
+    }
+    params_file::resolve(spec)
+}
+
+/// A progress bar over engine runs, on a terminal only.
+fn progress(len: u64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let b = indicatif::ProgressBar::new(len);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "stability [{bar:40}] {pos}/{len} engine runs {elapsed} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    Some(b)
+}
+
+/// The whole study for `args`; `on_eval` is called after each engine run.
+pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyReport> {
+    let started = Instant::now();
+    let b = resolve_bicycle(&args.bicycle)?;
+    let model = WhippleModel::from_bicycle(&b)?;
+    let speeds = parse_speeds(&args.speeds)?;
+    let st = StudySettings {
+        dt: args.dt,
+        kick: args.kick,
+        window: args.window,
+        sample: args.sample,
+        order: args.order,
+        amplitude_limit: args.amplitude_limit,
+        skip: args.skip,
+        ..Default::default()
+    };
+    st.validate()?;
+    if args.dt_study && !(args.reference_speed.is_finite() && args.reference_speed > 0.0) {
+        bail!(
+            "--reference-speed {}: expected a positive speed in m/s",
+            args.reference_speed
+        );
+    }
+    let runs = AtomicUsize::new(0);
+    let tick = || {
+        runs.fetch_add(1, Ordering::Relaxed);
+        on_eval();
+    };
+    let hint = |e: StudyError| {
+        let unsupported = matches!(
+            &e,
+            StudyError::Engine {
+                error: crate::engine::EngineError::Unsupported { .. },
+                ..
+            }
+        );
+        let err = anyhow::Error::new(e);
+        if unsupported {
+            err.context(format!(
+                "the engine cannot simulate bicycle '{}' (for the two-mass skate use \
+                 --bicycle scene:tms: small wheels and inertias, applied to the theory too)",
+                args.bicycle
+            ))
+        } else {
+            err
+        }
+    };
+    let grid = sweep(&b, &st, &speeds, &tick).map_err(hint)?;
+    let engine = critical_speeds(&b, &st, &grid, &tick).map_err(hint)?;
+    let rows: Vec<SpeedRow> = grid
+        .into_iter()
+        .map(|run| SpeedRow {
+            theory: theory_eigenvalues(&model, run.mean_speed),
+            run,
+        })
+        .collect();
+    let dt_study = if args.dt_study {
+        Some(dt_study(&b, &model, &st, &engine, args.reference_speed, &tick).map_err(hint)?)
+    } else {
+        None
+    };
+    Ok(StudyReport {
+        bicycle: b.name.clone(),
+        settings: st,
+        theory_weave: model.weave_speed(),
+        theory_capsize: model.capsize_speed(),
+        engine,
+        rows,
+        dt_study,
+        reference_speed: args.reference_speed,
+        runs: runs.load(Ordering::Relaxed),
+        wall_time: started.elapsed().as_secs_f64(),
+        threads: rayon::current_num_threads(),
+    })
+}
+
+/// Relative half-width of the bracket around the main step's critical speed at other steps.
+pub const DT_STUDY_BRACKET: f64 = 0.005;
+
+/// The dt study: at `2 dt` and `dt / 2` (the main step's results reused), the critical speeds
+/// (bracketed around the main step's) and the eigenvalues at `reference` m/s; each quantity
+/// extrapolated to dt -> 0 (first order assumed when no order is observed).
+pub fn dt_study(
+    b: &Bicycle,
+    model: &WhippleModel,
+    st: &StudySettings,
+    main: &EngineCritical,
+    reference: f64,
+    on_eval: &(dyn Fn() + Sync),
+) -> Result<Vec<DtQuantity>, StudyError> {
+    let dts = [2.0 * st.dt, st.dt, 0.5 * st.dt];
+    struct AtDt {
+        weave: Option<CriticalSpeed>,
+        capsize: Option<CriticalSpeed>,
+        modes: Option<super::identify::BicycleModes>,
+        mean_speed: f64,
+    }
+    let at = |dt: f64, reuse: bool| -> Result<AtDt, StudyError> {
+        let s = StudySettings { dt, ..*st };
+        let near = |which: Critical, c: &Option<CriticalSpeed>| match c {
+            Some(c) if reuse => Ok(Some(c.clone())),
+            Some(c) => critical_near(b, &s, which, c.initial_speed, DT_STUDY_BRACKET, on_eval),
+            None => Ok(None),
+        };
+        let ((weave, capsize), reference_run) = rayon::join(
+            || {
+                rayon::join(
+                    || near(Critical::Weave, &main.weave),
+                    || near(Critical::Capsize, &main.capsize),
+                )
+            },
+            || {
+                let r = identify_at(b, &s, reference);
+                on_eval();
+                r
+            },
+        );
+        let r = reference_run?;
+        Ok(AtDt {
+            weave: weave?,
+            capsize: capsize?,
+            modes: Some(r.modes),
+            mean_speed: r.mean_speed,
+        })
+    };
+    let results: Vec<AtDt> = dts
+        .iter()
+        .enumerate()
+        .map(|(k, &dt)| at(dt, k == 1))
+        .collect::<Result<_, _>>()?;
+    let mean_ref = results.iter().map(|r| r.mean_speed).sum::<f64>() / results.len() as f64;
+    let theory_ref = super::identify::classify(&theory_eigenvalues(model, mean_ref));
+    let quantity = |name: &str, unit: &str, f: &dyn Fn(&AtDt) -> Option<f64>, theory| {
+        let values: Vec<(f64, Option<f64>)> = dts
+            .iter()
+            .zip(&results)
+            .map(|(dt, r)| (*dt, f(r)))
+            .collect();
+        let (h, v): (Vec<f64>, Vec<f64>) = values
+            .iter()
+            .filter_map(|(dt, v)| v.map(|v| (*dt, v)))
+            .unzip();
+        DtQuantity {
+            quantity: name.into(),
+            unit: unit.into(),
+            extrapolated: richardson::extrapolate(&h, &v, 1.0),
+            values,
+            theory,
+        }
+    };
+    let r = super::fmt_g(reference);
+    Ok(vec![
+        quantity(
+            "weave speed",
+            "m/s",
+            &|a| a.weave.as_ref().map(|c| c.speed),
+            model.weave_speed(),
+        ),
+        quantity(
+            "capsize speed",
+            "m/s",
+            &|a| a.capsize.as_ref().map(|c| c.speed),
+            model.capsize_speed(),
+        ),
+        quantity(
+            &format!("weave re at {r} m/s"),
+            "1/s",
+            &|a| a.modes.and_then(|m| m.weave).map(|w| w.re),
+            theory_ref.weave.map(|w| w.re),
+        ),
+        quantity(
+            &format!("weave im at {r} m/s"),
+            "1/s",
+            &|a| a.modes.and_then(|m| m.weave).map(|w| w.im),
+            theory_ref.weave.map(|w| w.im),
+        ),
+        quantity(
+            &format!("capsize at {r} m/s"),
+            "1/s",
+            &|a| a.modes.and_then(|m| m.capsize),
+            theory_ref.capsize,
+        ),
+    ])
+}
+
+/// Root locus of the theory with the engine's eigenvalues and critical speeds as markers.
+fn write_plot(rep: &StudyReport, b: &Bicycle, path: &std::path::Path) -> Result<()> {
+    let (lo, hi) = rep
+        .rows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), r| {
+            (a.min(r.run.mean_speed), c.max(r.run.mean_speed))
+        });
+    if !(lo.is_finite() && hi.is_finite()) {
+        bail!("--plot: no speeds to plot");
+    }
+    let n = (((hi - lo) / 0.01).ceil() as usize).clamp(1, 100_000);
+    let grid: Vec<f64> = (0..=n)
+        .map(|k| lo + (hi - lo) * k as f64 / n as f64)
+        .collect();
+    let theory = EigenReport::new(b, &grid)?;
+    let engine = MarkerSet {
+        label: "engine (identified)".into(),
+        points: rep
+            .rows
+            .iter()
+            .flat_map(|r| {
+                r.run.fit.eigenvalues.iter().map(|z| EigenMarker {
+                    speed: r.run.mean_speed,
+                    eigenvalue: *z,
+                })
+            })
+            .collect(),
+    };
+    let crit: Vec<EigenMarker> = [&rep.engine.weave, &rep.engine.capsize]
+        .into_iter()
+        .flatten()
+        .map(|c| EigenMarker {
+            speed: c.speed,
+            eigenvalue: Complex::new(0.0, 0.0),
+        })
+        .collect();
+    let fmt =
+        |c: &Option<CriticalSpeed>| c.as_ref().map_or("-".into(), |c| format!("{:.4}", c.speed));
+    let crit_set = MarkerSet {
+        label: format!(
+            "engine v_w = {}, v_c = {} m/s",
+            fmt(&rep.engine.weave),
+            fmt(&rep.engine.capsize)
+        ),
+        points: crit,
+    };
+    plot::root_locus(&theory, path, Some(&[engine, crit_set]))?;
+    Ok(())
+}
+
+/// `bikecheck stability`: run the study, print the table (or JSON), write the plot.
+pub fn run_command(args: StabilityArgs) -> Result<()> {
+    if let Some(p) = &args.plot {
+        crate::report::check_writable(p)
+            .with_context(|| format!("--plot {}: cannot write there", p.display()))?;
+    }
+    let estimate = parse_speeds(&args.speeds).map_or(0, |s| s.len()) as u64
+        + 2 * 8
+        + if args.dt_study { 40 } else { 0 };
+    let bar = progress(estimate);
+    let on_eval = || {
+        if let Some(b) = &bar {
+            if b.position() + 1 > b.length().unwrap_or(0) {
+                b.inc_length(1);
+            }
+            b.inc(1);
+        }
+    };
+    let rep = study(&args, &on_eval);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let rep = rep?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rep.to_json())?);
+    } else {
+        print!("{}", rep.to_table());
+    }
+    if let Some(p) = &args.plot {
+        let b = resolve_bicycle(&args.bicycle)?;
+        write_plot(&rep, &b, p)?;
+        eprintln!("wrote root locus {}", p.display());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speeds_parse_and_errors_name_the_argument() {
+        assert_eq!(parse_speeds("2:3:0.5").unwrap(), vec![2.0, 2.5, 3.0]);
+        assert_eq!(parse_speeds("2:8:0.25").unwrap().len(), 25);
+        for bad in [
+            "2:3",
+            "a:b:c",
+            "3:2:0.1",
+            "0:1:0.1",
+            "1:2:0",
+            "1:2:-1",
+            "1:1e9:1e-3",
+        ] {
+            let e = parse_speeds(bad).unwrap_err().to_string();
+            assert!(e.contains("--speeds"), "{bad}: {e}");
+        }
+    }
+}
