@@ -15,6 +15,6 @@ pub mod record;
 pub mod report;
 pub mod run;
 pub mod scene;
-pub mod stability;
 pub mod signal;
+pub mod stability;
 pub mod trace;

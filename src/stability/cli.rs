@@ -191,9 +191,16 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
 /// Relative half-width of the bracket around the main step's critical speed at other steps.
 pub const DT_STUDY_BRACKET: f64 = 0.005;
 
-/// The dt study: at `2 dt` and `dt / 2` (the main step's results reused), the critical speeds
-/// (bracketed around the main step's) and the eigenvalues at `reference` m/s; each quantity
-/// extrapolated to dt -> 0 (first order assumed when no order is observed).
+/// Steps of the dt study as multiples of the main step. The three finest give the Richardson
+/// extrapolation and the observed order; the coarsest (2 ms at the default step) is shown
+/// because for the benchmark's capsize speed it is not yet in the asymptotic range (the
+/// differences between steps are not monotone there).
+pub const DT_STUDY_FACTORS: [f64; 4] = [2.0, 1.0, 0.5, 0.25];
+
+/// The dt study: at each step of [`DT_STUDY_FACTORS`] (the main step's critical speeds
+/// reused), the critical speeds (bracketed around the main step's) and the eigenvalues at
+/// `reference` m/s; each quantity extrapolated to dt -> 0 from the three finest steps (first
+/// order assumed when no order is observed).
 pub fn dt_study(
     b: &Bicycle,
     model: &WhippleModel,
@@ -202,7 +209,7 @@ pub fn dt_study(
     reference: f64,
     on_eval: &(dyn Fn() + Sync),
 ) -> Result<Vec<DtQuantity>, StudyError> {
-    let dts = [2.0 * st.dt, st.dt, 0.5 * st.dt];
+    let dts = DT_STUDY_FACTORS.map(|f| f * st.dt);
     struct AtDt {
         weave: Option<CriticalSpeed>,
         capsize: Option<CriticalSpeed>,
@@ -240,7 +247,7 @@ pub fn dt_study(
     let results: Vec<AtDt> = dts
         .iter()
         .enumerate()
-        .map(|(k, &dt)| at(dt, k == 1))
+        .map(|(k, &dt)| at(dt, k == 1 && dt == st.dt))
         .collect::<Result<_, _>>()?;
     let mean_ref = results.iter().map(|r| r.mean_speed).sum::<f64>() / results.len() as f64;
     let theory_ref = super::identify::classify(&theory_eigenvalues(model, mean_ref));

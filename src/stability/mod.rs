@@ -352,6 +352,12 @@ pub struct CriticalSpeed {
     pub bracket: (f64, f64),
     /// Whether the root tolerance was met.
     pub converged: bool,
+    /// Slope of the growth rate against speed across the first bracket, 1/s per m/s.
+    pub slope: f64,
+    /// Identification sensitivity, m/s: how far the critical speed moves when the fit
+    /// window is halved (the growth rate of a half-window fit at the root, divided by the
+    /// slope). An estimate of the identification's own uncertainty.
+    pub window_sensitivity: Option<f64>,
 }
 
 /// Find the engine's critical speed `which` between initial speeds `lo < hi` whose runs are
@@ -401,17 +407,34 @@ pub fn find_critical(
         Err(roots::RootError::Evaluation { error, .. }) => return Err(error),
         Err(roots::RootError::NoBracket { .. }) => return Ok(None),
     };
+    let mut extra = 0;
     let at = match last {
         Some(r) if r.initial_speed == root.x => r,
-        _ => identify_at(b, st, root.x)?,
+        _ => {
+            extra += 1;
+            identify_at(b, st, root.x)?
+        }
     };
+    let slope = (f_hi - f_lo) / (hi.initial_speed - lo.initial_speed);
+    let half = StudySettings {
+        window: 0.5 * st.window,
+        ..*st
+    };
+    let half_run = identify_at(b, &half, root.x)?;
+    on_eval();
+    let window_sensitivity = which
+        .growth(&half_run.modes)
+        .map(|g| -(g - root.fx) / slope)
+        .filter(|d| d.is_finite());
     Ok(Some(CriticalSpeed {
         speed: at.mean_speed,
         initial_speed: root.x,
         growth: root.fx,
-        evaluations: root.evaluations + 2,
+        evaluations: root.evaluations + 3 + extra,
         bracket: root.bracket,
         converged: root.converged,
+        slope,
+        window_sensitivity,
     }))
 }
 

@@ -103,19 +103,6 @@ pub fn relative_error(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     }
 }
 
-fn eig(z: &Complex) -> String {
-    if z.im == 0.0 {
-        format!("{:+.5}", z.re)
-    } else {
-        format!(
-            "{:+.5} {} {:.5}i",
-            z.re,
-            if z.im < 0.0 { "-" } else { "+" },
-            z.im.abs()
-        )
-    }
-}
-
 /// The mode a theory eigenvalue belongs to, by structure ([`super::identify::classify`]).
 fn mode_name(m: &super::identify::BicycleModes, t: &Complex) -> &'static str {
     if t.im != 0.0 {
@@ -130,6 +117,15 @@ fn mode_name(m: &super::identify::BicycleModes, t: &Complex) -> &'static str {
         "castor"
     } else {
         "real"
+    }
+}
+
+/// `re +- |im| i` (or `re` for a real eigenvalue).
+fn pm(z: &Complex) -> String {
+    if z.im == 0.0 {
+        format!("{:+.5}", z.re)
+    } else {
+        format!("{:+.5} +- {:.5}i", z.re, z.im.abs())
     }
 }
 
@@ -217,12 +213,14 @@ impl StudyReport {
                 .as_ref()
                 .map_or("not bracketed by the speeds studied".to_string(), |c| {
                     format!(
-                        "{} runs, v0 in [{:.6}, {:.6}], growth {:+.1e} 1/s{}",
+                        "{} runs, v0 in [{:.6}, {:.6}], growth {:+.1e} 1/s{}; half-window fit moves it by {} m/s",
                         c.evaluations,
                         c.bracket.0,
                         c.bracket.1,
                         c.growth,
-                        if c.converged { "" } else { ", NOT converged" }
+                        if c.converged { "" } else { ", NOT converged" },
+                        c.window_sensitivity
+                            .map_or("-".into(), |d| format!("{d:+.1e}"))
                     )
                 });
             let _ = writeln!(
@@ -235,7 +233,7 @@ impl StudyReport {
         }
         let _ = writeln!(
             s,
-            "  v0      v (mean)   mode     engine [1/s]                theory [1/s]                difference [1/s]          fit residual"
+            "  v0 [m/s] v (mean)  mode     engine [1/s]            theory [1/s]            re diff  im diff (rel.)       fit residual"
         );
         for r in &self.rows {
             let pairs = match_eigenvalues(&r.run.fit.eigenvalues, &r.theory);
@@ -243,7 +241,7 @@ impl StudyReport {
             let mut first = true;
             for (e, t) in pairs.iter().filter(|(_, t)| t.im >= 0.0) {
                 let mode = mode_name(&tm, t);
-                let d = Complex::new(e.re - t.re, e.im.abs() - t.im.abs());
+                let (dre, dim) = (e.re - t.re, e.im.abs() - t.im.abs());
                 let head = if first {
                     format!("{:6.3}  {:9.5}", r.run.initial_speed, r.run.mean_speed)
                 } else {
@@ -262,28 +260,16 @@ impl StudyReport {
                 } else {
                     String::new()
                 };
-                let rel_im = if t.im != 0.0 {
-                    format!(" ({:+.3} % im)", 100.0 * d.im / t.im)
+                let diff = if t.im != 0.0 {
+                    format!("{dre:+.5}  {dim:+.5} ({:+.3} %)", 100.0 * dim / t.im.abs())
                 } else {
-                    String::new()
+                    format!("{dre:+.5}")
                 };
                 let _ = writeln!(
                     s,
-                    "  {head}  {mode:<7}  {:<26}  {:<26}  {:<24}  {tail}",
-                    if e.im != 0.0 {
-                        eig(&Complex::new(e.re, e.im.abs())).replace(" + ", " +- ")
-                    } else {
-                        eig(e)
-                    },
-                    if t.im != 0.0 {
-                        eig(t).replace(" + ", " +- ")
-                    } else {
-                        eig(t)
-                    },
-                    format!(
-                        "{}{rel_im}",
-                        eig(&d).replace(" + ", " +- ").replace(" - ", " +- -")
-                    )
+                    "  {head}  {mode:<7}  {:<22}  {:<22}  {diff:<27}  {tail}",
+                    pm(e),
+                    pm(t)
                 );
                 first = false;
             }
