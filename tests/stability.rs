@@ -1,31 +1,187 @@
-//! The `stability` study: identification on synthetic signals and on the linear model's own
-//! response, and a CI-sized check of the engine's critical speeds.
+//! The `stability` study (release mode): the identification on synthetic signals with known
+//! eigenvalues and on the linear Whipple model's own free response, the JSON shape, and a
+//! CI-sized check of the engine's weave and capsize speeds against Meijaard et al. (2007).
 
+use bikecheck::analytic::whipple::{Complex, WhippleModel};
 use bikecheck::bicycle::presets;
-use bikecheck::engine::*;
+use bikecheck::stability::identify::{classify, fit_recurrence};
+use bikecheck::stability::{
+    critical_near, identify_at, Critical, StabilityArgs, StudyError, StudySettings,
+};
+
+/// Meijaard et al. (2007) weave and capsize speeds of the benchmark, m/s.
+const WEAVE: f64 = 4.29238253634111;
+const CAPSIZE: f64 = 6.02426201538837;
+
+/// Two channels mixing a damped sinusoid pair `sigma +- i omega` and two exponentials.
+fn four_modes(h: f64, n: usize, sigma: f64, omega: f64, a: f64, b: f64) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|k| {
+            let t = k as f64 * h;
+            let (c, s) = ((omega * t).cos(), (omega * t).sin());
+            let e = (sigma * t).exp();
+            let (ea, eb) = ((a * t).exp(), (b * t).exp());
+            vec![
+                e * (0.02 * c - 0.01 * s) + 0.004 * ea + 0.01 * eb,
+                e * (0.05 * c + 0.03 * s) - 0.002 * ea + 0.03 * eb,
+            ]
+        })
+        .collect()
+}
+
+fn assert_close(got: &[Complex], want: &[Complex], tol: f64) {
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(want) {
+        assert!(
+            (g.re - w.re).abs() < tol && (g.im - w.im).abs() < tol,
+            "got {g:?}, want {w:?} (tol {tol})"
+        );
+    }
+}
 
 #[test]
-#[ignore]
-fn explore_speed_drift() {
-    let b = presets::benchmark();
-    let s = EngineSettings::default();
-    for v in [5.0, 5.5, 6.0] {
-        let init = InitialState {
-            speed: v,
-            roll_rate: 0.001,
-            ..Default::default()
-        };
-        let mut e = Engine::new(&b, &s, &init).unwrap();
-        e.set_steer(SteerInput::Free);
-        for k in 0..=150000 {
-            if k % 10000 == 0 {
-                let st = e.state();
-                eprintln!(
-                "v0 {v} t {:.3} v {:.7} roll {:.3e} steer {:.3e} E {:.6} pitch {:.3e} zc {:.3e} {:.3e}",
-                st.time, st.speed, st.roll, st.steer, st.energy, st.pitch, st.rear_contact[2], st.front_contact[2]
-            );
-            }
-            e.step().unwrap();
-        }
+fn identification_is_exact_on_noise_free_sums_of_modes() {
+    // Benchmark-like modes at 5 m/s, a growing weave (3 m/s), and a near-neutral capsize.
+    let cases = [
+        (0.01, 800, -0.775, 4.465, -0.323, -14.08),
+        (0.01, 300, 1.707, 2.316, -2.634, -10.35),
+        (0.02, 400, -1.526, 5.877, -0.004, -16.09),
+        (0.005, 1000, -0.2, 9.0, 0.1, -3.0),
+    ];
+    for (h, n, sigma, omega, a, b) in cases {
+        let y = four_modes(h, n, sigma, omega, a, b);
+        let id = fit_recurrence(&y, h, 2).expect("fit");
+        let mut want = vec![
+            Complex::new(sigma, -omega),
+            Complex::new(sigma, omega),
+            Complex::new(a, 0.0),
+            Complex::new(b, 0.0),
+        ];
+        bikecheck::analytic::whipple::eigen::sort_eigenvalues(&mut want);
+        assert_close(&id.eigenvalues, &want, 1e-9);
+        let m = classify(&id.eigenvalues);
+        assert!((m.weave.unwrap().im - omega).abs() < 1e-9);
+        assert!((m.capsize.unwrap() - a.max(b)).abs() < 1e-9);
     }
+}
+
+#[test]
+fn identification_recovers_the_whipple_models_own_eigenvalues() {
+    // The linear model's free response (RK4 at 1 ms) sampled like the engine: the fit must
+    // return the model's eigenvalues up to the integrator's error.
+    let model = WhippleModel::from_bicycle(&presets::benchmark()).unwrap();
+    for v in [3.0, 5.0, 6.0] {
+        let r = model
+            .free_response(v, [0.0, 0.0, 0.001, 0.0], 1e-3, 8000)
+            .expect("response");
+        let y: Vec<Vec<f64>> = (0..r.len())
+            .step_by(10)
+            .map(|k| vec![r.roll[k], r.steer[k]])
+            .collect();
+        let id = fit_recurrence(&y, 0.01, 2).expect("fit");
+        let want = model.eigenvalues(v);
+        eprintln!("v {v}: identified {:?}", id.eigenvalues);
+        assert_close(&id.eigenvalues, &want, 1e-6);
+    }
+}
+
+#[test]
+fn engine_errors_name_what_is_wrong() {
+    let st = StudySettings::default();
+    match identify_at(&presets::tms(), &st, 3.0) {
+        Err(StudyError::Engine { speed, error }) => {
+            assert_eq!(speed, 3.0);
+            assert!(error.to_string().contains("rR"), "{error}");
+        }
+        other => panic!("the TMS preset must be refused, got {other:?}"),
+    }
+    let bad = StudySettings {
+        kick: 0.1,
+        ..Default::default()
+    };
+    let e = identify_at(&presets::benchmark(), &bad, 5.0).unwrap_err();
+    assert!(e.to_string().contains("kick"), "{e}");
+    let e = identify_at(&presets::benchmark(), &st, -1.0).unwrap_err();
+    assert!(e.to_string().contains("speed"), "{e}");
+}
+
+#[test]
+fn json_has_exactly_the_issue_keys() {
+    let args = StabilityArgs {
+        bicycle: "benchmark".into(),
+        speeds: "5:5.5:0.5".into(),
+        dt: 2e-3,
+        json: true,
+        plot: None,
+        dt_study: false,
+        reference_speed: 5.0,
+        kick: StudySettings::default().kick,
+        window: 2.0,
+        sample: 0.01,
+        amplitude_limit: StudySettings::default().amplitude_limit,
+        skip: StudySettings::default().skip,
+        order: 2,
+    };
+    let rep = bikecheck::stability::cli::study(&args, &|| {}).expect("study");
+    let j = rep.to_json();
+    let keys = |v: &serde_json::Value| {
+        let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+        k.sort();
+        k
+    };
+    assert_eq!(
+        keys(&j),
+        ["bicycle", "dt", "dt_study", "engine", "speeds", "theory"]
+    );
+    assert_eq!(keys(&j["theory"]), ["capsize_speed", "weave_speed"]);
+    assert_eq!(keys(&j["engine"]), ["capsize_speed", "weave_speed"]);
+    assert!(j["dt_study"].is_null());
+    let row = &j["speeds"][0];
+    assert_eq!(
+        keys(row),
+        ["engine_eigenvalues", "speed", "theory_eigenvalues"]
+    );
+    assert_eq!(row["engine_eigenvalues"].as_array().unwrap().len(), 4);
+    assert_eq!(keys(&row["theory_eigenvalues"][0]), ["im", "re"]);
+    assert!((j["theory"]["weave_speed"].as_f64().unwrap() - WEAVE).abs() < 1e-9);
+    // Neither critical speed lies between 5 and 5.5 m/s.
+    assert!(j["engine"]["weave_speed"].is_null() && j["engine"]["capsize_speed"].is_null());
+}
+
+/// CI-sized check of both critical speeds: root finding from a bracket of +-0.5 % around the
+/// published values, every evaluation a fresh engine run. At the default 1 ms step the
+/// engine's capsize speed is 0.16 % low (a first-order dt error, see `bikecheck stability --dt-study`), so the check runs at 0.5 ms, where both are within 0.1 %.
+#[test]
+fn engine_critical_speeds_match_the_benchmark_within_0_1_percent() {
+    let b = presets::benchmark();
+    let st = StudySettings {
+        dt: 5e-4,
+        window: 6.0,
+        root_tolerance: 1e-4,
+        max_evaluations: 6,
+        ..Default::default()
+    };
+    let t = std::time::Instant::now();
+    let find = |which, centre| {
+        critical_near(&b, &st, which, centre, 0.005, &|| {})
+            .expect("engine runs")
+            .expect("bracketed")
+    };
+    let (w, c) = rayon::join(
+        || find(Critical::Weave, WEAVE),
+        || find(Critical::Capsize, CAPSIZE),
+    );
+    let (ew, ec) = ((w.speed - WEAVE) / WEAVE, (c.speed - CAPSIZE) / CAPSIZE);
+    eprintln!(
+        "dt 0.5 ms: weave {:.6} m/s ({:+.4} %, {} runs), capsize {:.6} m/s ({:+.4} %, {} runs), {:.1} s",
+        w.speed,
+        100.0 * ew,
+        w.evaluations,
+        c.speed,
+        100.0 * ec,
+        c.evaluations,
+        t.elapsed().as_secs_f64()
+    );
+    assert!(ew.abs() < 1e-3, "weave {ew}");
+    assert!(ec.abs() < 1e-3, "capsize {ec}");
 }

@@ -169,16 +169,26 @@ pub fn fit_recurrence(
     for (c, s) in scale.iter().enumerate() {
         phi_n.column_mut(c).scale_mut(*s);
     }
-    let svd = phi_n.svd(true, true);
+    let svd = phi_n.clone().svd(true, true);
     let sv = &svd.singular_values;
     let (smax, smin) = (sv.max(), sv.min());
     let rank = sv.iter().filter(|s| **s > RANK_TOLERANCE * smax).count();
     if rank < n || smax.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(IdentifyError::RankDeficient { rank, unknowns: n });
     }
-    let theta_n = svd
-        .solve(&target, 0.0)
-        .map_err(|_| IdentifyError::RankDeficient { rank, unknowns: n })?;
+    let solve = |rhs: &DMatrix<f64>| {
+        svd.solve(rhs, 0.0)
+            .map_err(|_| IdentifyError::RankDeficient { rank, unknowns: n })
+    };
+    let mut theta_n = solve(&target)?;
+    // Two steps of iterative refinement on the residual (Golub & Van Loan, "Matrix
+    // Computations", 4th ed., section 5.3.8): they take the rounding error of the solve
+    // down by about the condition number, which matters for the fast castor mode, whose
+    // eigenvalue s = ln(z) / h amplifies the coefficients' error by 1 / (h |z|).
+    for _ in 0..2 {
+        let r = &target - &phi_n * &theta_n;
+        theta_n += solve(&r)?;
+    }
     // Undo the normalisation: theta (n x m) maps a regressor row to a target row.
     let mut theta = theta_n;
     for (c, s) in scale.iter().enumerate() {
@@ -186,7 +196,7 @@ pub fn fit_recurrence(
     }
     let resid = &target - &phi * &theta;
     let relative_residual = resid.norm() / target.norm().max(f64::MIN_POSITIVE);
-    let companion = companion_matrix(&theta, m, order);
+    let companion = difference_coordinates(&companion_matrix(&theta, m, order), m, order, h);
     let z = Schur::try_new(companion, f64::EPSILON, 10_000)
         .ok_or(IdentifyError::Eigen)?
         .complex_eigenvalues();
@@ -219,6 +229,44 @@ fn companion_matrix(theta: &DMatrix<f64>, m: usize, order: usize) -> DMatrix<f64
             0.0
         }
     })
+}
+
+/// The companion matrix `c` (acting on delay coordinates `[y_k; y_(k-1); ...]`) in the
+/// coordinates of scaled backward differences `[y_k; (y_k - y_(k-1)) / h; (y_k - 2 y_(k-1) +
+/// y_(k-2)) / h^2; ...]`: the same eigenvalues, but for small `h |s|` the delay coordinates
+/// are nearly collinear and the eigenvalues of `c` itself are ill-conditioned; the
+/// differences are not (their eigenvectors are close to `[1, s, s^2, ...]`).
+fn difference_coordinates(c: &DMatrix<f64>, m: usize, order: usize, h: f64) -> DMatrix<f64> {
+    let n = m * order;
+    // T maps delay to difference coordinates: block (j, i) = (-1)^i binom(j, i) / h^j.
+    let binom =
+        |j: usize, i: usize| (0..i).fold(1.0, |acc, k| acc * (j - k) as f64 / (k + 1) as f64);
+    let block = |j: usize, i: usize| {
+        if i > j {
+            0.0
+        } else {
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            sign * binom(j, i) / h.powi(j as i32)
+        }
+    };
+    let t = DMatrix::from_fn(n, n, |r, c| {
+        if r % m == c % m {
+            block(r / m, c / m)
+        } else {
+            0.0
+        }
+    });
+    // Its inverse: y_(k-i) = sum_j (-1)^j binom(i, j) h^j D^j, block (i, j).
+    let t_inv = DMatrix::from_fn(n, n, |r, c| {
+        let (i, j) = (r / m, c / m);
+        if r % m != c % m || j > i {
+            0.0
+        } else {
+            let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+            sign * binom(i, j) * h.powi(j as i32)
+        }
+    });
+    &t * c * &t_inv
 }
 
 /// Clean up the eigenvalues of a real matrix: imaginary parts below 1e-12 of the modulus
@@ -366,6 +414,18 @@ mod tests {
         let ragged = vec![vec![1.0, 2.0], vec![1.0]];
         assert!(fit_recurrence(&ragged, 0.01, 1).is_err());
         assert!(fit_recurrence(&[], 0.01, 1).is_err());
+    }
+
+    #[test]
+    fn difference_coordinates_keep_the_eigenvalues() {
+        // A similarity transform: the trace of every power is unchanged.
+        let c = DMatrix::from_fn(6, 6, |r, k| ((r * 7 + k * 3) % 5) as f64 * 0.1 - 0.2);
+        let d = difference_coordinates(&c, 2, 3, 0.01);
+        for _ in 0..3 {
+            assert!((c.trace() - d.trace()).abs() < 1e-9);
+        }
+        assert!(((&c * &c).trace() - (&d * &d).trace()).abs() < 1e-9);
+        assert!(((&c * &c * &c).trace() - (&d * &d * &d).trace()).abs() < 1e-9);
     }
 
     #[test]

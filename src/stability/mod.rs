@@ -186,10 +186,28 @@ pub enum StudyError {
         /// The identification error.
         error: IdentifyError,
     },
+    /// The run is not a small perturbation of straight running at constant speed: the
+    /// measured speed wandered by more than [`SPEED_TOLERANCE`] of the initial speed.
+    #[error(
+        "engine run at {speed} m/s: the measured speed ranged over [{min}, {max}] m/s within the fit window (more than {} % of the initial speed), so the run is not a small perturbation of straight running and has no eigenvalues to identify",
+        100.0 * SPEED_TOLERANCE
+    )]
+    SpeedNotHeld {
+        /// Initial speed, m/s.
+        speed: f64,
+        /// Smallest measured speed, m/s.
+        min: f64,
+        /// Largest measured speed, m/s.
+        max: f64,
+    },
     /// The linear model could not be built.
     #[error(transparent)]
     Model(#[from] ModelError),
 }
+
+/// Largest relative spread of the measured speed over a fit window: the benchmark's runs
+/// stay within about 2e-5 (the tyres settling into the contact at the start).
+pub const SPEED_TOLERANCE: f64 = 0.01;
 
 /// One engine run and the eigenvalues identified from it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -286,6 +304,13 @@ pub fn identify_at(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(*v), b.max(*v))
         });
+    if !(hi - lo <= SPEED_TOLERANCE * speed) {
+        return Err(StudyError::SpeedNotHeld {
+            speed,
+            min: lo,
+            max: hi,
+        });
+    }
     let t0 = first as f64 * h;
     let modes = identify::classify(&fit.eigenvalues);
     Ok(RunIdentification {
