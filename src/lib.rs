@@ -16,4 +16,5 @@ pub mod report;
 pub mod run;
 pub mod scene;
 pub mod signal;
+pub mod stability;
 pub mod trace;
