@@ -16,4 +16,5 @@ pub mod report;
 pub mod run;
 pub mod scene;
 pub mod signal;
+pub mod sweep;
 pub mod trace;

@@ -59,6 +59,10 @@ enum Command {
     },
     /// List the embedded scenes with a one-line description each.
     Scenes,
+    /// Run a scene over a grid of one or two of its fields; map where each model holds.
+    Sweep(bikecheck::sweep::SweepArgs),
+    /// Combine the output folders of a sharded sweep into its outputs.
+    Merge(bikecheck::sweep::MergeArgs),
 }
 
 #[derive(clap::Args, Default)]
@@ -259,6 +263,8 @@ fn main() {
         }) => cmd_eigen(&bicycle, &speeds, json, plot).map(|_| 0),
         Some(Command::Bicycle { bicycle, json }) => cmd_bicycle(&bicycle, json).map(|_| 0),
         Some(Command::Scenes) => cmd_scenes().map(|_| 0),
+        Some(Command::Sweep(a)) => bikecheck::sweep::cmd_sweep(a),
+        Some(Command::Merge(a)) => bikecheck::sweep::cmd_merge(a),
     };
     // Every stream and file is closed by now (dropped inside the commands): exiting is safe.
     match result {

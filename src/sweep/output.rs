@@ -1,0 +1,441 @@
+//! A sweep's outputs, made from `sweep.json` and the case files alone (never from memory), so
+//! that a single run, a resumed run and merged shards give byte-identical files:
+//!
+//! - `cases.csv`: one row per case in case order: axis values, the engine's outcome, and per
+//!   model the metric, the divergence time and pass/fail;
+//! - `summary.json`: the sweep's settings, counts, and per model the validity boundary (for
+//!   each value of axis 2, the largest axis-1 value within tolerance);
+//! - `<model>.png` per model (two axes: heatmap with the tolerance contour) or `models.png`
+//!   (one axis: all models against it).
+//!
+//! Numbers are written with a fixed formatting ([`fmt_num`]); nothing depends on time,
+//! paths, the job count or the order in which cases finished.
+
+use super::exec::{self, CaseRecord};
+use super::{plots, Settings};
+use crate::report;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Where the boundary lies along axis 1, for one value of axis 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryStatus {
+    /// The model passes at the first axis-1 values and fails further on: `max_valid` is
+    /// interpolated between the last passing and the first failing case.
+    Crosses,
+    /// The model passes over the whole axis-1 range: the boundary lies beyond `max_valid`
+    /// (= the last value).
+    WholeRange,
+    /// The model fails already at the first axis-1 value: no `max_valid`.
+    FailsAtStart,
+}
+
+impl BoundaryStatus {
+    /// Name in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundaryStatus::Crosses => "crosses",
+            BoundaryStatus::WholeRange => "whole_range",
+            BoundaryStatus::FailsAtStart => "fails_at_start",
+        }
+    }
+}
+
+/// The validity boundary of one model for one value of axis 2.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoundaryPoint {
+    /// The axis-2 value (None for a one-axis sweep), axis-2 units.
+    pub axis2: Option<f64>,
+    /// Largest axis-1 value for which the model stays within tolerance from the first value
+    /// on, linearly interpolated in the metric between the cases around the crossing;
+    /// axis-1 units. None when it fails at the first value.
+    pub max_valid: Option<f64>,
+    /// Axis-1 value of the first case that fails (None: none fails).
+    pub first_fail: Option<f64>,
+    /// Which of the three situations this is.
+    pub status: BoundaryStatus,
+}
+
+/// Whether a metric value is within tolerance (a missing metric fails).
+pub fn passes(metric: Option<f64>, tolerance: f64) -> bool {
+    metric.is_some_and(|m| m <= tolerance)
+}
+
+/// The boundary along one line of axis 1: `xs` increasing, `metrics` the model's metric at
+/// each. The first failing case ends the valid range; between it and the previous (passing)
+/// case the crossing of the tolerance is interpolated linearly in the metric (at the passing
+/// value when the failing metric is missing).
+pub fn boundary(xs: &[f64], metrics: &[Option<f64>], tolerance: f64) -> BoundaryPoint {
+    let n = xs.len().min(metrics.len());
+    let first_fail = (0..n).find(|&k| !passes(metrics[k], tolerance));
+    let (max_valid, status) = match first_fail {
+        None => (xs[..n].last().copied(), BoundaryStatus::WholeRange),
+        Some(0) => (None, BoundaryStatus::FailsAtStart),
+        Some(j) => {
+            let (x0, x1) = (xs[j - 1], xs[j]);
+            let x = match (metrics[j - 1], metrics[j]) {
+                (Some(m0), Some(m1)) if m1 > m0 => {
+                    let t = ((tolerance - m0) / (m1 - m0)).clamp(0.0, 1.0);
+                    x0 + t * (x1 - x0)
+                }
+                _ => x0,
+            };
+            (Some(x), BoundaryStatus::Crosses)
+        }
+    };
+    BoundaryPoint {
+        axis2: None,
+        max_valid,
+        first_fail: first_fail.map(|k| xs[k]),
+        status,
+    }
+}
+
+/// A number in outputs: Rust's shortest round-trip form, in exponent form outside
+/// [1e-4, 1e15) so that no value prints hundreds of digits.
+pub fn fmt_num(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if !v.is_finite() {
+        String::new()
+    } else if (1e-4..1e15).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map(fmt_num).unwrap_or_default()
+}
+
+/// The metric of `model` over the grid, `[i2][i1]`.
+pub fn metric_grid(s: &Settings, cases: &[CaseRecord], model: &str) -> Vec<Vec<Option<f64>>> {
+    let n1 = s.axes[0].values.len();
+    let n2 = s.axes.get(1).map_or(1, |a| a.values.len());
+    let mut g = vec![vec![None; n1]; n2];
+    for c in cases {
+        let (i1, i2) = s.case_position(c.index);
+        if let Some(cell) = g.get_mut(i2).and_then(|r| r.get_mut(i1)) {
+            *cell = c.models.get(model).and_then(|m| m.metric);
+        }
+    }
+    g
+}
+
+/// Whether the engine bicycle fell, over the grid, `[i2][i1]`.
+pub fn fell_grid(s: &Settings, cases: &[CaseRecord]) -> Vec<Vec<bool>> {
+    let n1 = s.axes[0].values.len();
+    let n2 = s.axes.get(1).map_or(1, |a| a.values.len());
+    let mut g = vec![vec![false; n1]; n2];
+    for c in cases {
+        let (i1, i2) = s.case_position(c.index);
+        if let Some(cell) = g.get_mut(i2).and_then(|r| r.get_mut(i1)) {
+            *cell = c.engine.as_ref().is_some_and(|e| e.fell_at.is_some());
+        }
+    }
+    g
+}
+
+/// The boundary of `model` for each value of axis 2 (one point for a one-axis sweep).
+pub fn model_boundary(s: &Settings, cases: &[CaseRecord], model: &str) -> Vec<BoundaryPoint> {
+    let xs = &s.axes[0].values;
+    metric_grid(s, cases, model)
+        .iter()
+        .enumerate()
+        .map(|(i2, row)| BoundaryPoint {
+            axis2: s.axes.get(1).and_then(|a| a.values.get(i2).copied()),
+            ..boundary(xs, row, s.tolerance)
+        })
+        .collect()
+}
+
+/// `cases.csv` text.
+pub fn cases_csv(s: &Settings, cases: &[CaseRecord]) -> anyhow::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["case".to_string()];
+    header.extend(s.axes.iter().map(|a| a.column()));
+    header.extend(
+        [
+            "engine_fell",
+            "engine_fell_at (s)",
+            "engine_max_slip (m/s)",
+            "engine_error",
+        ]
+        .map(String::from),
+    );
+    for m in &s.models {
+        header.push(format!("{m}.{}", s.metric.name()));
+        header.push(format!("{m}.divergence_time (s)"));
+        header.push(format!("{m}.pass"));
+    }
+    header.push("error".into());
+    w.write_record(&header)?;
+    for c in cases {
+        let mut row = vec![c.index.to_string()];
+        row.extend(s.case_values(c.index).into_iter().map(fmt_num));
+        match &c.engine {
+            Some(e) => {
+                row.push(e.fell_at.is_some().to_string());
+                row.push(fmt_opt(e.fell_at));
+                row.push(fmt_opt(e.max_slip));
+                row.push(e.error.clone().unwrap_or_default());
+            }
+            None => row.extend([String::new(), String::new(), String::new(), String::new()]),
+        }
+        for m in &s.models {
+            let o = c.models.get(m);
+            let metric = o.and_then(|o| o.metric);
+            row.push(fmt_opt(metric));
+            row.push(fmt_opt(o.and_then(|o| o.divergence_time)));
+            row.push(passes(metric, s.tolerance).to_string());
+        }
+        row.push(c.error.clone().unwrap_or_default());
+        w.write_record(&row)?;
+    }
+    w.flush()?;
+    Ok(w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?)
+}
+
+/// One model's part of `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelSummary {
+    /// Model name.
+    pub model: String,
+    /// Cases within tolerance.
+    pub passed: usize,
+    /// Cases in the sweep.
+    pub cases: usize,
+    /// The boundary per value of axis 2.
+    pub boundary: Vec<BoundaryPoint>,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// The sweep's settings.
+    pub sweep: Settings,
+    /// Cases in which the engine bicycle fell.
+    pub engine_fell: usize,
+    /// Cases in which the engine stopped early with an error.
+    pub engine_errors: usize,
+    /// Cases that could not be run at all.
+    pub case_errors: usize,
+    /// Per model, in the sweep's order.
+    pub models: Vec<ModelSummary>,
+}
+
+/// The summary of the cases.
+pub fn summary(s: &Settings, cases: &[CaseRecord]) -> Summary {
+    let models = s
+        .models
+        .iter()
+        .map(|m| ModelSummary {
+            model: m.clone(),
+            passed: cases
+                .iter()
+                .filter(|c| passes(c.models.get(m).and_then(|o| o.metric), s.tolerance))
+                .count(),
+            cases: cases.len(),
+            boundary: model_boundary(s, cases, m),
+        })
+        .collect();
+    Summary {
+        sweep: s.clone(),
+        engine_fell: cases
+            .iter()
+            .filter(|c| c.engine.as_ref().is_some_and(|e| e.fell_at.is_some()))
+            .count(),
+        engine_errors: cases
+            .iter()
+            .filter(|c| c.engine.as_ref().is_some_and(|e| e.error.is_some()))
+            .count(),
+        case_errors: cases.iter().filter(|c| c.error.is_some()).count(),
+        models,
+    }
+}
+
+/// The boundary as a terminal table: one row per axis-2 value, one column per model.
+pub fn boundary_table(sum: &Summary) -> String {
+    let s = &sum.sweep;
+    let a1 = &s.axes[0];
+    let mut out = format!(
+        "largest {} with {} {} <= {} (\"<\": fails from the first value, \">=\": valid over the whole range):\n",
+        a1.title(),
+        s.state,
+        s.metric.name(),
+        fmt_num(s.tolerance)
+    );
+    let first = s.axes.get(1).map_or(String::new(), |a| a.title());
+    out.push_str(&format!("{first:>24}"));
+    for m in &sum.models {
+        out.push_str(&format!(" {:>19}", m.model));
+    }
+    out.push('\n');
+    let rows = sum.models.first().map_or(0, |m| m.boundary.len());
+    for r in 0..rows {
+        let a2 = sum.models[0].boundary[r].axis2;
+        out.push_str(&format!(
+            "{:>24}",
+            a2.map(|v| format!("{v:.4}")).unwrap_or_default()
+        ));
+        for m in &sum.models {
+            let b = &m.boundary[r];
+            let cell = match b.status {
+                BoundaryStatus::Crosses => format!("{:.4}", b.max_valid.unwrap_or(f64::NAN)),
+                BoundaryStatus::WholeRange => {
+                    format!(">={}", fmt_num(a1.values[a1.values.len() - 1]))
+                }
+                BoundaryStatus::FailsAtStart => format!("<{}", fmt_num(a1.values[0])),
+            };
+            out.push_str(&format!(" {cell:>19}"));
+        }
+        out.push('\n');
+    }
+    out.push_str(&format!(
+        "{} cases; engine fell in {}, stopped with an error in {}; {} could not be run\n",
+        s.cases, sum.engine_fell, sum.engine_errors, sum.case_errors
+    ));
+    out
+}
+
+/// What [`finish`] wrote.
+#[derive(Debug, Clone)]
+pub struct Written {
+    /// The files written, in order.
+    pub files: Vec<PathBuf>,
+    /// The boundary as a terminal table.
+    pub boundary_table: String,
+}
+
+/// Read the settings and every case of the sweep from `dirs` (the shards' output folders,
+/// or one folder), check that they belong to one sweep and that no case is missing, and
+/// write the outputs to `out`.
+pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
+    let Some(first) = dirs.first() else {
+        anyhow::bail!("merge: no folder given");
+    };
+    let settings = exec::read_settings(first)?;
+    let settings_bytes = std::fs::read(exec::settings_path(first))?;
+    for d in &dirs[1..] {
+        let other = exec::read_settings(d)?;
+        if other.fingerprint != settings.fingerprint {
+            anyhow::bail!(
+                "{}: holds sweep '{}' (fingerprint {}), but {} holds '{}' ({}): only shards of one sweep can be merged",
+                d.display(),
+                other.name,
+                other.fingerprint,
+                first.display(),
+                settings.name,
+                settings.fingerprint
+            );
+        }
+    }
+    if settings.axes.is_empty() || settings.axes.len() > 2 {
+        anyhow::bail!(
+            "{}: a sweep has one or two axes, this one {}",
+            exec::settings_path(first).display(),
+            settings.axes.len()
+        );
+    }
+    let mut cases = Vec::with_capacity(settings.cases);
+    let mut missing = Vec::new();
+    for i in 0..settings.cases {
+        match dirs
+            .iter()
+            .find_map(|d| exec::read_case(d, i, &settings.fingerprint))
+        {
+            Some(c) => cases.push(c),
+            None => missing.push(i),
+        }
+    }
+    if let Some(&i) = missing.first() {
+        let values: Vec<String> = settings
+            .axes
+            .iter()
+            .zip(settings.case_values(i))
+            .map(|(a, v)| format!("{} = {}", a.key, fmt_num(v)))
+            .collect();
+        anyhow::bail!(
+            "{} of {} cases are not finished in {} (first: case {i}, {}): run the missing shards, or the sweep again with --resume",
+            missing.len(),
+            settings.cases,
+            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "),
+            values.join(", ")
+        );
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow::anyhow!("{}: cannot create the folder: {e}", out.display()))?;
+    let mut files = Vec::new();
+    let mut put = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
+        let p = out.join(name);
+        report::write_atomic(&p, bytes)
+            .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
+        files.push(p);
+        Ok(())
+    };
+    if exec::settings_path(out) != exec::settings_path(first) {
+        put("sweep.json", &settings_bytes)?;
+    }
+    put("cases.csv", &cases_csv(&settings, &cases)?)?;
+    let sum = summary(&settings, &cases);
+    put(
+        "summary.json",
+        (serde_json::to_string_pretty(&sum)? + "\n").as_bytes(),
+    )?;
+    let fell = fell_grid(&settings, &cases);
+    if settings.axes.len() == 2 {
+        for m in &sum.models {
+            let p = out.join(format!("{}.png", m.model));
+            let grid = metric_grid(&settings, &cases, &m.model);
+            plots::heatmap(&settings, &m.model, &grid, &fell, &m.boundary, &p)?;
+            files.push(p);
+        }
+    } else {
+        let p = out.join("models.png");
+        let lines: Vec<(String, Vec<Option<f64>>, Option<BoundaryPoint>)> = sum
+            .models
+            .iter()
+            .map(|m| {
+                let g = metric_grid(&settings, &cases, &m.model);
+                (m.model.clone(), g[0].clone(), m.boundary.first().copied())
+            })
+            .collect();
+        plots::lines(&settings, &lines, &fell[0], &p)?;
+        files.push(p);
+    }
+    Ok(Written {
+        files,
+        boundary_table: boundary_table(&sum),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boundary_interpolates_the_crossing() {
+        let xs = [0.0, 1.0, 2.0, 3.0];
+        let b = boundary(&xs, &[Some(0.01), Some(0.03), Some(0.07), Some(0.02)], 0.05);
+        assert_eq!(b.status, BoundaryStatus::Crosses);
+        assert!((b.max_valid.unwrap() - 1.5).abs() < 1e-12);
+        assert_eq!(b.first_fail, Some(2.0));
+        let all = boundary(&xs, &[Some(0.0); 4], 0.05);
+        assert_eq!(all.status, BoundaryStatus::WholeRange);
+        assert_eq!(all.max_valid, Some(3.0));
+        let none = boundary(&xs, &[None, Some(0.0), Some(0.0), Some(0.0)], 0.05);
+        assert_eq!(none.status, BoundaryStatus::FailsAtStart);
+        assert_eq!(none.max_valid, None);
+    }
+
+    #[test]
+    fn numbers_are_short_and_exact() {
+        assert_eq!(fmt_num(0.0), "0");
+        assert_eq!(fmt_num(0.1), "0.1");
+        assert_eq!(fmt_num(1e-7), "1e-7");
+        assert_eq!(fmt_num(f64::NAN), "");
+        assert_eq!(fmt_num(40.0), "40");
+    }
+}
