@@ -511,42 +511,128 @@ impl Sweep {
         scene::parse(&text, &origin, &self.base.base_dir)
     }
 
-    /// Check that every case makes a valid scene, so that a bad range fails before anything
-    /// runs; the error names the axis and the scene's complaint.
+    /// Check that the base scene with the `set` edits is valid (the error points at the
+    /// `set` key the scene complains about), then that every case makes a valid scene, so
+    /// that a bad range fails before anything runs (the error points at the axis).
     fn check_cases(&self) -> Result<(), SweepError> {
+        let text = toml::to_string(&self.table).unwrap_or_default();
+        if let Err(e) = scene::parse(&text, &self.base.origin, &self.base.base_dir) {
+            let named = complaint_key(&e);
+            let key = self
+                .settings
+                .set
+                .keys()
+                .find(|k| named.as_deref().is_some_and(|n| key_matches(k, n)))
+                .map_or_else(|| "set".to_string(), |k| format!("set.{k}"));
+            let value = self
+                .settings
+                .set
+                .get(key.trim_start_matches("set."))
+                .map_or_else(|| "(table)".to_string(), |v| v.to_string());
+            return Err(SweepError::Invalid {
+                path: self.origin.clone(),
+                line: locate(&self.text, &key),
+                key,
+                value,
+                allowed: format!(
+                    "the base scene {} must stay valid: {}",
+                    self.base.origin,
+                    complaint(&e)
+                ),
+            });
+        }
         for index in 0..self.case_count() {
             if let Err(e) = self.case_scene(index) {
                 let values = self.settings.case_values(index);
-                let (which, v) = self.blame(&e, &values);
-                let line = scene::locate_key(&self.text, &format!("{which}.key")).unwrap_or(0);
+                let named = complaint_key(&e);
+                let i = self
+                    .settings
+                    .axes
+                    .iter()
+                    .position(|a| named.as_deref().is_some_and(|n| key_matches(&a.key, n)))
+                    .unwrap_or(0);
+                let which = ["axis1", "axis2"][i.min(1)];
+                let a = &self.settings.axes[i];
+                let at = format!("{}{}", output::fmt_num(values[i]), unit_suffix(&a.unit));
                 return Err(SweepError::Invalid {
                     path: self.origin.clone(),
-                    line,
+                    line: locate(&self.text, &format!("{which}.key")),
                     key: format!("{which}.key"),
-                    value: format!("\"{}\" at {v}", self.settings.axes[which_index(which)].key),
-                    allowed: format!("every case must be a valid scene: {e}"),
+                    value: format!("\"{}\" at {at}", a.key),
+                    allowed: format!("every case must be a valid scene: {}", complaint(&e)),
                 });
             }
         }
         Ok(())
     }
+}
 
-    /// The axis (and its value) that a case's scene error is about: the one whose key the
-    /// error names, else axis 1.
-    fn blame(&self, e: &SceneError, values: &[f64]) -> (&'static str, f64) {
-        let msg = e.to_string();
-        for (i, a) in self.settings.axes.iter().enumerate() {
-            let last = a.key.rsplit('.').next().unwrap_or(&a.key);
-            if msg.contains(&format!("'{}'", a.key)) || msg.contains(&format!("({last})")) {
-                return (["axis1", "axis2"][i.min(1)], values[i]);
-            }
-        }
-        ("axis1", values.first().copied().unwrap_or(f64::NAN))
+fn unit_suffix(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
     }
 }
 
-fn which_index(which: &str) -> usize {
-    usize::from(which == "axis2")
+/// Line of a dotted key in the sweep file (0 when absent), or of the table it would be in.
+fn locate(text: &str, key: &str) -> usize {
+    scene::locate_key(text, key).unwrap_or(0)
+}
+
+/// What a case's scene says is wrong, without its line numbers (they are lines of the
+/// generated case text, not of any file): `key 'initial.speed' = 80: a forward speed from 0
+/// to 50 m/s`, or toml's last line such as "unknown field `rol`, expected one of ...".
+fn complaint(e: &SceneError) -> String {
+    match e {
+        SceneError::Invalid {
+            key,
+            value,
+            allowed,
+            ..
+        } => format!("key '{key}' = {value}: {allowed}"),
+        SceneError::Parse { message, .. } => message
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or(message)
+            .trim()
+            .to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// The scene key a case's scene error names: the dotted key of an invalid value, the field
+/// of an unknown or mistyped one (last segment only), or the bicycle parameter in
+/// `bicycle (lam)`.
+fn complaint_key(e: &SceneError) -> Option<String> {
+    match e {
+        SceneError::Invalid { key, .. } => {
+            if let Some(inner) = key.strip_prefix("bicycle (") {
+                let field = inner.split([' ', ')']).next().unwrap_or(inner);
+                Some(format!("bicycle.overrides.{field}"))
+            } else {
+                Some(key.clone())
+            }
+        }
+        SceneError::Parse { message, .. } => {
+            // toml: "unknown field `rol`, ..." or the snippet line "13 | rol = 0.03".
+            let tick = message.split('`').nth(1).map(str::to_string);
+            tick.or_else(|| {
+                message
+                    .lines()
+                    .find_map(|l| l.split_once('|').map(|(_, r)| r.trim().to_string()))
+                    .and_then(|r| r.split('=').next().map(|k| k.trim().to_string()))
+            })
+        }
+        _ => None,
+    }
+}
+
+/// Whether `ours` (a full dotted key) is the key `named` by a scene error (full, or its last
+/// segment only).
+fn key_matches(ours: &str, named: &str) -> bool {
+    ours == named || (!named.contains('.') && ours.rsplit('.').next() == Some(named))
 }
 
 /// The base scene: a file relative to the sweep file's folder, else an embedded scene.

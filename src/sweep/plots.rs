@@ -290,12 +290,20 @@ pub fn heatmap(
         .disable_mesh()
         .x_desc(a1.title())
         .y_desc(a2.title())
+        .x_labels(if a1.spacing == Spacing::Log { 0 } else { 10 })
+        .y_labels(if a2.spacing == Spacing::Log { 0 } else { 10 })
         .x_label_formatter(&fx)
         .y_label_formatter(&fy)
         .axis_desc_style((FONT, 20))
         .label_style((FONT, 16))
         .draw()
         .map_err(|e| err(&e))?;
+    if a1.spacing == Spacing::Log {
+        log_ticks_x(&chart, &main, ex[0], ex[ex.len() - 1], ey[0]).map_err(|e| err(&e))?;
+    }
+    if a2.spacing == Spacing::Log {
+        log_ticks_y(&chart, &main, ey[0], ey[ey.len() - 1], ex[0]).map_err(|e| err(&e))?;
+    }
 
     // Cells.
     let mut cells = Vec::new();
@@ -342,16 +350,18 @@ pub fn heatmap(
     }
 
     // Where the engine bicycle fell: a cross in the cell's corner (the value stays legible).
-    let dx = 0.32 * (ex[ex.len() - 1] - ex[0]) / xs.len().max(1) as f64;
-    let dy = 0.30 * (ey[ey.len() - 1] - ey[0]) / ys.len().max(1) as f64;
+    let dx = 0.27 * (ex[ex.len() - 1] - ex[0]) / xs.len().max(1) as f64;
+    let dy = 0.25 * (ey[ey.len() - 1] - ey[0]) / ys.len().max(1) as f64;
+    // Small cells get small crosses, so that a dense map stays readable.
+    let cross_size = (0.18 * cell_w.min(2.0 * cell_h)).clamp(2.0, 5.0) as i32;
     let mut crosses = Vec::new();
     for (j, row) in fell.iter().enumerate().take(ys.len()) {
         for (i, f) in row.iter().enumerate().take(xs.len()) {
             if *f {
                 crosses.push(Cross::new(
                     (xs[i] + dx, ys[j] + dy),
-                    5,
-                    BLACK.stroke_width(2),
+                    cross_size,
+                    BLACK.stroke_width(if cross_size >= 4 { 2 } else { 1 }),
                 ));
             }
         }
@@ -384,6 +394,84 @@ pub fn heatmap(
     colour_bar(&bar, s, range).map_err(|e| err(&e))?;
     heatmap_legend(&legend, s, a1).map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Round values 1, 2, 5 x 10^k between 10^lo and 10^hi (only 1 x 10^k when that gives
+/// too many), for the ticks of a log axis.
+fn log_tick_values(lo: f64, hi: f64) -> Vec<f64> {
+    let all = |mults: &[f64]| -> Vec<f64> {
+        let (k0, k1) = (lo.floor() as i32 - 1, hi.ceil() as i32 + 1);
+        (k0.max(-300)..=k1.min(300))
+            .flat_map(|k| mults.iter().map(move |m| m * 10f64.powi(k)))
+            .filter(|v| (lo..=hi).contains(&v.log10()))
+            .collect()
+    };
+    let v = all(&[1.0, 2.0, 5.0]);
+    if v.len() > 12 {
+        all(&[1.0])
+    } else {
+        v
+    }
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Ticks and labels under a log x axis (plot coordinates lo..hi in log10, drawn at y = `y0`),
+/// on `area`, the area the chart was built on.
+fn log_ticks_x(
+    chart: &Chart<'_, '_>,
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    lo: f64,
+    hi: f64,
+    y0: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let (ax, ay) = area.get_base_pixel();
+    let style = (FONT, 16)
+        .into_font()
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    for v in log_tick_values(lo, hi) {
+        let (px, py) = chart.backend_coord(&(v.log10(), y0));
+        let (px, py) = (px - ax, py - ay);
+        area.draw(&PathElement::new(
+            [(px, py), (px, py + 6)],
+            BLACK.stroke_width(1),
+        ))?;
+        area.draw(&Text::new(tick(v), (px, py + 9), style.clone()))?;
+    }
+    Ok(())
+}
+
+/// Ticks and labels left of a log y axis (plot coordinates lo..hi in log10, drawn at
+/// x = `x0`), on `area`, the area the chart was built on.
+fn log_ticks_y(
+    chart: &Chart<'_, '_>,
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    lo: f64,
+    hi: f64,
+    x0: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let (ax, ay) = area.get_base_pixel();
+    let style = (FONT, 16)
+        .into_font()
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Right, VPos::Center));
+    for v in log_tick_values(lo, hi) {
+        let (px, py) = chart.backend_coord(&(x0, v.log10()));
+        let (px, py) = (px - ax, py - ay);
+        area.draw(&PathElement::new(
+            [(px - 6, py), (px, py)],
+            BLACK.stroke_width(1),
+        ))?;
+        area.draw(&Text::new(tick(v), (px - 9, py), style.clone()))?;
+    }
     Ok(())
 }
 
@@ -550,6 +638,7 @@ pub fn lines(
         .configure_mesh()
         .x_desc(a1.title())
         .y_desc(format!("{} (log scale)", s.metric.name()))
+        .x_labels(if a1.spacing == Spacing::Log { 0 } else { 10 })
         .x_label_formatter(&fx)
         .y_label_formatter(&fy)
         // One label per decade: lo and hi are whole decades.
@@ -560,6 +649,9 @@ pub fn lines(
         .bold_line_style(RGBColor(205, 205, 205))
         .draw()
         .map_err(|e| err(&e))?;
+    if a1.spacing == Spacing::Log {
+        log_ticks_x(&chart, &root, x0, x1, lo).map_err(|e| err(&e))?;
+    }
     let tl = s.tolerance.log10();
     chart
         .draw_series(DashedLineSeries::new(
