@@ -835,7 +835,7 @@ pub struct Shard {
 impl Shard {
     /// Whether case `case` (0-based) belongs to this shard.
     pub fn contains(&self, case: usize) -> bool {
-        case % self.count == self.index - 1
+        self.count > 0 && case % self.count + 1 == self.index
     }
 }
 

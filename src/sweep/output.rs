@@ -332,11 +332,16 @@ pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
             );
         }
     }
-    if settings.axes.is_empty() || settings.axes.len() > 2 {
+    // sweep.json may have been edited by hand: check what the outputs rely on.
+    let grid: usize = settings.axes.iter().map(|a| a.values.len()).product();
+    if settings.axes.is_empty()
+        || settings.axes.len() > 2
+        || settings.axes.iter().any(|a| a.values.is_empty())
+        || grid != settings.cases
+    {
         anyhow::bail!(
-            "{}: a sweep has one or two axes, this one {}",
-            exec::settings_path(first).display(),
-            settings.axes.len()
+            "{}: not a consistent sweep (one or two axes with values, cases = their product): remove the folder and run the sweep again",
+            exec::settings_path(first).display()
         );
     }
     let mut cases = Vec::with_capacity(settings.cases);
