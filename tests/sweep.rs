@@ -286,11 +286,11 @@ fn sweep_file_errors_name_the_file_the_line_and_the_key() {
     let key = err(&SMALL.replace("key = \"initial.roll\"", "key = \"initial.rol\""));
     assert!(key.contains("axis1.key") && key.contains("rol"), "{key}");
 
-    let log = err(&SMALL.replace(
-        "steps = 3\n\n[axis2]",
-        "steps = 3\nspacing = \"log\"\nstart = 0.0\n\n[axis2]",
-    ));
-    assert!(log.contains("bad.toml"), "{log}");
+    let log = err(&SMALL.replace("start = 2.0", "start = 0.0\nspacing = \"log\""));
+    assert!(
+        log.contains("bad.toml:14: key 'axis1.start' = 0") && log.contains("log"),
+        "{log}"
+    );
 
     let steps = err(&SMALL.replace("steps = 3\n\n[axis2]", "steps = 1\n\n[axis2]"));
     assert!(
