@@ -17,4 +17,5 @@ pub mod run;
 pub mod scene;
 pub mod signal;
 pub mod stability;
+pub mod sweep;
 pub mod trace;

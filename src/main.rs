@@ -62,6 +62,10 @@ enum Command {
     /// Engine self-stability: eigenvalues identified from engine runs and the engine's weave
     /// and capsize speeds, beside the linear Whipple model's.
     Stability(bikecheck::stability::StabilityArgs),
+    /// Run a scene over a grid of one or two of its fields; map where each model holds.
+    Sweep(bikecheck::sweep::SweepArgs),
+    /// Combine the output folders of a sharded sweep into its outputs.
+    Merge(bikecheck::sweep::MergeArgs),
 }
 
 #[derive(clap::Args, Default)]
@@ -263,6 +267,8 @@ fn main() {
         Some(Command::Bicycle { bicycle, json }) => cmd_bicycle(&bicycle, json).map(|_| 0),
         Some(Command::Scenes) => cmd_scenes().map(|_| 0),
         Some(Command::Stability(a)) => bikecheck::stability::run_command(a).map(|_| 0),
+        Some(Command::Sweep(a)) => bikecheck::sweep::cmd_sweep(a),
+        Some(Command::Merge(a)) => bikecheck::sweep::cmd_merge(a),
     };
     // Every stream and file is closed by now (dropped inside the commands): exiting is safe.
     match result {
