@@ -348,3 +348,26 @@ fn shipped_sweeps_load() {
         Sweep::load(f.to_str().unwrap()).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
     }
 }
+
+#[test]
+fn the_sweep_recording_holds_each_models_map_cases_and_boundary() {
+    let reference = reference();
+    let written = output::finish(&[reference.to_path_buf()], reference).expect("outputs");
+    let rrd = scratch().join("small.rrd");
+    let bytes = bikecheck::sweep::record::record_sweep(&written, reference, &rrd).expect("record");
+    assert!(bytes > 0);
+    // Decoded with rerun's own decoder.
+    let rows = bikecheck::record::entity_row_counts(&rrd).expect("decodes");
+    for model in ["huang", "astrom", "whipple"] {
+        for path in [
+            format!("/maps/{model}/heatmap"),
+            format!("/plane/{model}/cases"),
+        ] {
+            assert_eq!(rows.get(&path), Some(&1), "{path}: {rows:?}");
+        }
+    }
+    // Astrom and Whipple hold at small lean in this sweep, so they have a boundary curve.
+    assert!(rows.contains_key("/plane/whipple/boundary"), "{rows:?}");
+    assert!(rows.contains_key("/summary"));
+    assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
+}

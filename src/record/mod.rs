@@ -432,6 +432,23 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
     Ok(summary)
 }
 
+/// Write a recording made by `log` to the file `path`, atomically (temporary file, footer
+/// checked, rename), as [`record`] does for runs; used for recordings other than a run's (e.g. a
+/// sweep's maps). Returns the file size, bytes.
+pub fn record_file_with(
+    path: &Path,
+    recording_name: &str,
+    log: impl FnOnce(&RecordingStream) -> Result<(), RecordError>,
+) -> Result<u64, RecordError> {
+    check_output_path(path)?;
+    let builder = RecordingStreamBuilder::new(APPLICATION_ID)
+        .enabled(true)
+        .recording_name(recording_name.to_owned());
+    let pending = PendingFile::create(path, builder)?;
+    log(pending.stream()?)?;
+    pending.commit()
+}
+
 /// The 3D camera: behind and to the right of the bicycle's start, above the rider. With an
 /// engine run the view looks through [`CHASE_CAMERA`], which follows the bicycle; without one,
 /// the first ghost is tracked.

@@ -16,6 +16,7 @@
 pub mod exec;
 pub mod output;
 pub mod plots;
+pub mod record;
 
 use crate::scene::{self, LoadedScene, SceneError, MODEL_NAMES};
 use serde::{Deserialize, Serialize};
@@ -881,6 +882,9 @@ pub struct SweepArgs {
     /// Skip the cases already finished in DIR (after an interruption).
     #[arg(long)]
     pub resume: bool,
+    /// Also write a Rerun recording of the maps and boundary curves.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
 }
 
 /// `bikecheck merge`: combine the case files of shards into the sweep's outputs.
@@ -892,11 +896,17 @@ pub struct MergeArgs {
     /// Where to write cases.csv, summary.json and the PNGs (default: the first DIR).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Also write a Rerun recording of the maps and boundary curves.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
 }
 
 /// Run `bikecheck sweep`; returns the exit code (0: every case of the shard finished).
 pub fn cmd_sweep(args: SweepArgs) -> anyhow::Result<i32> {
     let sweep = Sweep::load(&args.sweep)?;
+    if let Some(p) = &args.rrd {
+        crate::record::check_output_path(p)?;
+    }
     let out = args
         .out
         .clone()
@@ -930,10 +940,7 @@ pub fn cmd_sweep(args: SweepArgs) -> anyhow::Result<i32> {
         }
         _ => {
             let written = output::finish(&[out.clone()], &out)?;
-            print!("{}", written.boundary_table);
-            for f in written.files {
-                println!("wrote {}", f.display());
-            }
+            report_written(&written, &out, args.rrd.as_deref())?;
         }
     }
     Ok(0)
@@ -946,12 +953,29 @@ pub fn cmd_merge(args: MergeArgs) -> anyhow::Result<i32> {
         .clone()
         .or_else(|| args.dirs.first().cloned())
         .unwrap_or_else(|| PathBuf::from("."));
+    if let Some(p) = &args.rrd {
+        crate::record::check_output_path(p)?;
+    }
     let written = output::finish(&args.dirs, &out)?;
+    report_written(&written, &out, args.rrd.as_deref())?;
+    Ok(0)
+}
+
+/// Print the boundary table and the files written; write the recording when asked.
+fn report_written(written: &output::Written, out: &Path, rrd: Option<&Path>) -> anyhow::Result<()> {
     print!("{}", written.boundary_table);
-    for f in written.files {
+    for f in &written.files {
         println!("wrote {}", f.display());
     }
-    Ok(0)
+    if let Some(p) = rrd {
+        let bytes = record::record_sweep(written, out, p)?;
+        println!(
+            "wrote {} ({bytes} bytes): open it with `rerun {}`",
+            p.display(),
+            p.display()
+        );
+    }
+    Ok(())
 }
 
 #[cfg(test)]

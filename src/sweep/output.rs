@@ -307,6 +307,12 @@ pub struct Written {
     pub files: Vec<PathBuf>,
     /// The boundary as a terminal table.
     pub boundary_table: String,
+    /// The sweep's settings.
+    pub settings: Settings,
+    /// Every case, in index order.
+    pub cases: Vec<CaseRecord>,
+    /// The summary (boundaries per model).
+    pub summary: Summary,
 }
 
 /// Read the settings and every case of the sweep from `dirs` (the shards' output folders,
@@ -413,6 +419,9 @@ pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
     Ok(Written {
         files,
         boundary_table: boundary_table(&sum),
+        settings,
+        cases,
+        summary: sum,
     })
 }
 
