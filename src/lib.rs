@@ -11,6 +11,7 @@ pub mod compare;
 pub mod control;
 pub mod engine;
 pub mod plot;
+pub mod range;
 pub mod record;
 pub mod report;
 pub mod run;

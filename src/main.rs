@@ -1,6 +1,6 @@
 //! `bikecheck`: the command-line layer. Parsing and printing only; the work is in the library.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use bikecheck::analytic::whipple::EigenReport;
 use bikecheck::bicycle::{params_file, presets};
 use bikecheck::record::{self, RecordSettings, Sink};
@@ -103,29 +103,7 @@ struct RunArgs {
 }
 
 fn parse_speeds(s: &str) -> Result<Vec<f64>> {
-    let parts: Vec<&str> = s.split(':').collect();
-    let bad = || {
-        anyhow::anyhow!(
-            "--speeds '{s}': expected START:STOP:STEP in m/s with STEP > 0, e.g. 0:10:0.01"
-        )
-    };
-    if parts.len() != 3 {
-        return Err(bad());
-    }
-    let nums: Vec<f64> = parts
-        .iter()
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| bad())?;
-    let (a, b, h) = (nums[0], nums[1], nums[2]);
-    if !(a.is_finite() && b.is_finite() && h.is_finite() && h > 0.0 && b >= a) {
-        return Err(bad());
-    }
-    let n = ((b - a) / h + 1e-9).floor() as usize + 1;
-    if n > 10_000_000 {
-        bail!("--speeds '{s}': {n} speeds is too many (at most 1e7)");
-    }
-    Ok((0..n).map(|k| a + k as f64 * h).collect())
+    bikecheck::range::parse_speed_range(s, 0.0, 10_000_000, "0:10:0.01").map_err(anyhow::Error::msg)
 }
 
 fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>) -> Result<()> {

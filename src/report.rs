@@ -234,7 +234,7 @@ pub fn check_writable(path: &Path) -> std::io::Result<()> {
 
 /// Sample indices of the logged grid.
 fn log_indices(out: &RunOutput, len: usize) -> Vec<usize> {
-    let stride = ((out.scene.scene.outputs.log_every / out.dt).round() as usize).max(1);
+    let stride = ((out.scene.scene.outputs.interval(out.dt) / out.dt).round() as usize).max(1);
     (0..len).step_by(stride).collect()
 }
 

@@ -607,11 +607,22 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     if !(dt > 0.0 && dt <= 0.02 && dt.is_finite()) {
         anyhow::bail!("--dt {dt}: a step 0 < dt <= 0.02 s is allowed");
     }
-    if !(duration > 0.0 && duration.is_finite() && duration / dt <= 2.0e7) {
-        anyhow::bail!("--duration {duration}: a duration > 0 s of at most 2e7 steps is allowed");
+    // Every engine state is kept (a few hundred bytes a step): the same limits as scene files.
+    if !(duration.is_finite()
+        && duration >= 2.0 * dt
+        && duration <= 3600.0
+        && duration / dt <= 2.0e7)
+    {
+        anyhow::bail!(
+            "--duration {duration}: a duration from two steps ({} s) to 3600 s, of at most 2e7 steps, is allowed",
+            2.0 * dt
+        );
+    }
+    if let Some(le) = sc.outputs.log_every.filter(|le| *le < dt || *le > duration) {
+        anyhow::bail!("outputs.log_every = {le} s of {}: must lie between dt ({dt} s) and the duration ({duration} s)", scene.origin);
     }
     let n = (duration / dt).round() as usize + 1;
-    let log_stride = ((sc.outputs.log_every / dt).round() as usize).max(1);
+    let log_stride = ((sc.outputs.interval(dt) / dt).round() as usize).max(1);
     let rider = rider_of(scene, &bicycle)?;
     let signal = signal_of(scene)?;
     let mut events = Vec::new();

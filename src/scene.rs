@@ -371,20 +371,26 @@ impl Default for Tolerances {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputsSpec {
-    /// Interval between logged samples in the recording and the CSV, s.
-    #[serde(default = "default_log_every")]
-    pub log_every: f64,
+    /// Interval between logged samples in the recording and the CSV, s (default: 0.01 s,
+    /// or dt when dt is longer, see [`OutputsSpec::interval`]).
+    #[serde(default)]
+    pub log_every: Option<f64>,
 }
 
-fn default_log_every() -> f64 {
-    0.01
-}
+/// Default interval between logged samples, s.
+pub const DEFAULT_LOG_EVERY: f64 = 0.01;
 
 impl Default for OutputsSpec {
     fn default() -> Self {
-        OutputsSpec {
-            log_every: default_log_every(),
-        }
+        OutputsSpec { log_every: None }
+    }
+}
+
+impl OutputsSpec {
+    /// The interval between logged samples for a step `dt`, s: the one given, or
+    /// [`DEFAULT_LOG_EVERY`] but never shorter than a step.
+    pub fn interval(&self, dt: f64) -> f64 {
+        self.log_every.unwrap_or(DEFAULT_LOG_EVERY.max(dt))
     }
 }
 
@@ -850,8 +856,44 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
     ] {
         positive(k, v, "a tolerance > 0")?;
     }
-    let le = sc.outputs.log_every;
-    if !(le.is_finite() && le >= sc.dt && le <= sc.duration.max(sc.dt)) {
+    if sc.duration < 2.0 * sc.dt {
+        return Err(s.invalid(
+            "duration",
+            sc.duration,
+            format!("at least two steps (2 dt = {} s)", 2.0 * sc.dt),
+        ));
+    }
+    if sc
+        .models
+        .run
+        .iter()
+        .enumerate()
+        .any(|(i, m)| sc.models.run[..i].contains(m))
+    {
+        return Err(s.invalid(
+            "models.run",
+            format!("{:?}", sc.models.run),
+            "each model at most once",
+        ));
+    }
+    if let SteerSpec::Controller(c) = &sc.steer {
+        // The rider's filter is stepped with RK4 at dt: stable for w dt below about 2.8.
+        if c.filter_frequency * sc.dt > 2.0 {
+            return Err(s.invalid(
+                "steer.filter_frequency",
+                c.filter_frequency,
+                format!(
+                    "at most 2 / dt = {} rad/s (the filter is stepped at dt)",
+                    2.0 / sc.dt
+                ),
+            ));
+        }
+    }
+    if let Some(le) = sc
+        .outputs
+        .log_every
+        .filter(|le| !(le.is_finite() && *le >= sc.dt && *le <= sc.duration))
+    {
         return Err(s.invalid(
             "outputs.log_every",
             le,

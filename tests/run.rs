@@ -240,3 +240,61 @@ fn cli_bicycle_prints_the_reductions() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("benchmark, huang, tms"));
 }
+
+#[test]
+fn engine_yaw_is_continuous_through_full_turns() {
+    // 20 s of countersteer turns the heading through more than pi.
+    let text = scene::EMBEDDED
+        .iter()
+        .find(|(n, _)| *n == "countersteer")
+        .unwrap()
+        .1
+        .replace("duration = 6.0", "duration = 20.0");
+    let s = scene::parse(&text, "turn.toml", std::path::Path::new(".")).unwrap();
+    let out = run::run(&s, &RunOptions::default()).unwrap();
+    let yaw: Vec<f64> = out
+        .engine
+        .as_ref()
+        .unwrap()
+        .states
+        .iter()
+        .map(|s| s.yaw)
+        .collect();
+    assert!(
+        yaw.last().unwrap().abs() > std::f64::consts::PI,
+        "turned {}",
+        yaw.last().unwrap()
+    );
+    assert!(
+        yaw.windows(2).all(|w| (w[1] - w[0]).abs() < 0.01),
+        "a jump in the engine's yaw"
+    );
+    let whipple = out.models.iter().find(|m| m.name == "whipple").unwrap();
+    assert!(
+        whipple.metrics["yaw"].relative_rms < 0.1,
+        "{:?}",
+        whipple.metrics["yaw"]
+    );
+}
+
+#[test]
+fn scene_rules_for_steps_models_and_the_log_interval() {
+    let base = scene::EMBEDDED[0].1;
+    let parse = |t: &str| scene::parse(t, "s.toml", std::path::Path::new("."));
+    // dt = 0.02 s with the default log interval loads (the interval follows dt).
+    let no_interval = base.replace("log_every = 0.01", "");
+    let s = parse(&no_interval.replace("dt = 0.001 ", "dt = 0.02 ")).unwrap();
+    assert_eq!(s.scene.outputs.interval(s.scene.dt), 0.02);
+    // Shorter than two steps, or a model twice: refused, naming the key.
+    let e = parse(&base.replace("duration = 10.0", "duration = 0.001"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("duration") && e.contains("two steps"), "{e}");
+    let e = parse(&base.replace("run = [\"huang\",", "run = [\"huang\", \"huang\","))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("models.run") && e.contains("at most once"),
+        "{e}"
+    );
+}

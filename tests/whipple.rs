@@ -695,3 +695,28 @@ fn benchmark_bifurcation_double_root_equals_table_2a() {
     );
     assert!((v - ev).abs() < 1e-12 && (s - es).abs() < 1e-12);
 }
+
+#[test]
+fn a_prescribed_steer_step_gives_the_roll_rate_its_jump() {
+    // Momentum form of the roll row: M00 phi' + M01 delta' + v C1_01 delta is continuous
+    // through a step of delta, so phi' jumps by -v C1_01 d_delta / M00.
+    let w = WhippleModel::from_bicycle(&presets::benchmark()).unwrap();
+    let (v, step, t0, dt) = (5.0, 0.01, 0.1, 1e-3);
+    let signal = move |t: f64| SteerSample {
+        angle: if t >= t0 - 1e-12 { step } else { 0.0 },
+        rate: 0.0,
+        accel: 0.0,
+    };
+    let r = w
+        .prescribed_steer_response(v, [0.0, 0.0], &signal, dt, 201)
+        .unwrap();
+    let k = (t0 / dt).round() as usize;
+    let jump = r.roll_rate[k] - r.roll_rate[k - 1];
+    let want = -v * w.c1[0][1] * step / w.m[0][0];
+    assert!(
+        (jump - want).abs() < 0.02 * want.abs(),
+        "jump {jump} want {want}"
+    );
+    // Steering right (positive) throws the bicycle to the left.
+    assert!(jump < 0.0);
+}

@@ -581,7 +581,13 @@ impl Engine {
                 }
                 _ => -qd[scene.dofs.steer],
             },
-            yaw: rates.yaw,
+            // The heading from the rotation is in (-pi, pi]: unwrap it against the previous
+            // step's so that a bicycle riding in circles has a continuous yaw, as the models do.
+            yaw: {
+                let tau = std::f64::consts::TAU;
+                let prev = if self.steps > 0 { self.last.yaw } else { 0.0 };
+                rates.yaw + tau * ((prev - rates.yaw) / tau).round()
+            },
             yaw_rate: rates.yaw_rate,
             pitch: rates.pitch,
             speed,

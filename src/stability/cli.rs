@@ -64,25 +64,8 @@ pub struct StabilityArgs {
 
 /// Parse `START:STOP:STEP` (m/s, inclusive, STEP > 0, START > 0).
 pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
-    let bad = || {
-        anyhow::anyhow!("--speeds '{s}': expected START:STOP:STEP in m/s with 0 < START <= STOP and STEP > 0, e.g. 2:8:0.25")
-    };
-    let nums: Vec<f64> = s
-        .split(':')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| bad())?;
-    let [a, b, h] = nums[..] else {
-        return Err(bad());
-    };
-    if !(a.is_finite() && b.is_finite() && h.is_finite() && h > 0.0 && b >= a && a > 0.0) {
-        return Err(bad());
-    }
-    let n = ((b - a) / h + 1e-9).floor() as usize + 1;
-    if n > 10_000 {
-        bail!("--speeds '{s}': {n} speeds is too many for engine runs (at most 10000)");
-    }
-    Ok((0..n).map(|k| a + k as f64 * h).collect())
+    // Each speed is an engine run: at most 10,000, and a forward speed > 0.
+    crate::range::parse_speed_range(s, 1e-3, 10_000, "2:8:0.25").map_err(anyhow::Error::msg)
 }
 
 /// Resolve `--bicycle`: `scene:SPEC` takes the bicycle of a scene (embedded name or TOML file)

@@ -116,36 +116,51 @@ impl WhippleModel {
         check_args(v, dt, &roll0)?;
         let k = self.stiffness(v);
         let (m, c1) = (&self.m, &self.c1);
-        let roll_acc = |phi: f64, phi_dot: f64, d: f64, dd: f64, ddd: f64| {
-            -(v * c1[0][0] * phi_dot
-                + k[0][0] * phi
-                + m[0][1] * ddd
-                + v * c1[0][1] * dd
-                + k[0][1] * d)
-                / m[0][0]
-        };
+        // The roll row is integrated in momentum form,
+        //   xi = M00 phi' + M01 delta' + v C1_01 delta,   xi' = -(v C1_00 phi' + K00 phi + K01 delta),
+        // so that only the steer angle and rate enter: a step in the steer (or in its rate) then
+        // gives the roll rate its exact jump instead of being lost with the step's zero
+        // derivatives. Likewise the heading: chi = psi - (c cos(lambda) / w) delta has
+        // chi' = (v cos(lambda) / w) delta.
+        let trail_gain = self.trail * self.steer_axis_tilt.cos() / self.wheelbase;
+        let speed_gain = v * self.steer_axis_tilt.cos() / self.wheelbase;
+        let roll_rate = |xi: f64, d: f64, dd: f64| (xi - m[0][1] * dd - v * c1[0][1] * d) / m[0][0];
         let rhs = |t: f64, s: &[f64; 5]| -> [f64; 5] {
             let st = steer.sample(t);
-            let acc = roll_acc(s[0], s[1], st.angle, st.rate, st.accel);
-            let psi_dot = self.yaw_rate(v, st.angle, st.rate);
-            let (sin, cos) = s[2].sin_cos();
-            [s[1], acc, psi_dot, v * cos, -v * sin]
+            let phi_dot = roll_rate(s[1], st.angle, st.rate);
+            let psi = s[2] + trail_gain * st.angle;
+            let (sin, cos) = psi.sin_cos();
+            [
+                phi_dot,
+                -(v * c1[0][0] * phi_dot + k[0][0] * s[0] + k[0][1] * st.angle),
+                speed_gain * st.angle,
+                v * cos,
+                -v * sin,
+            ]
         };
-        let states = integrate(rhs, [roll0[0], roll0[1], 0.0, 0.0, 0.0], dt, n);
+        let st0 = steer.sample(0.0);
+        let xi0 = m[0][0] * roll0[1] + m[0][1] * st0.rate + v * c1[0][1] * st0.angle;
+        let chi0 = -trail_gain * st0.angle;
+        let states = integrate(rhs, [roll0[0], xi0, chi0, 0.0, 0.0], dt, n);
         let mut out = TimeResponse::with_torque_capacity(states.len());
         for (i, s) in states.iter().enumerate() {
             let t = i as f64 * dt;
             let st = steer.sample(t);
-            let phi_dd = roll_acc(s[0], s[1], st.angle, st.rate, st.accel);
-            let torque =
-                self.generalised_forces(v, [s[0], st.angle], [s[1], st.rate], [phi_dd, st.accel])
-                    [1];
+            let phi_dot = roll_rate(s[1], st.angle, st.rate);
+            let xi_dot = -(v * c1[0][0] * phi_dot + k[0][0] * s[0] + k[0][1] * st.angle);
+            let phi_dd = (xi_dot - m[0][1] * st.accel - v * c1[0][1] * st.rate) / m[0][0];
+            let torque = self.generalised_forces(
+                v,
+                [s[0], st.angle],
+                [phi_dot, st.rate],
+                [phi_dd, st.accel],
+            )[1];
             out.time.push(t);
             out.roll.push(s[0]);
-            out.roll_rate.push(s[1]);
+            out.roll_rate.push(phi_dot);
             out.steer.push(st.angle);
             out.steer_rate.push(st.rate);
-            out.yaw.push(s[2]);
+            out.yaw.push(s[2] + trail_gain * st.angle);
             out.yaw_rate.push(self.yaw_rate(v, st.angle, st.rate));
             out.x.push(s[3]);
             out.y.push(s[4]);
