@@ -133,10 +133,12 @@ pub fn summary_table(out: &RunOutput) -> String {
     ));
     if let Some(f) = engine_figures(out) {
         s.push_str(&format!(
-            "engine: max lateral slip {:.3e} m/s (RMS {:.3e}), energy drift {:.3e}, steer tracking RMS {}, fell at {}\n",
+            "engine: max lateral slip {:.3e} m/s (RMS {:.3e}), energy drift {:.3e}{}, steer tracking RMS {}, fell at {}\n",
             f.max_slip,
             f.rms_slip,
             f.energy_drift,
+            // A driven rear wheel or a steering rider does work: the drift is then not an error.
+            if out.scene.scene.drive == crate::scene::DriveSpec::Free && matches!(out.scene.scene.steer, crate::scene::SteerSpec::Free) { "" } else { " (includes the motors' work)" },
             f.steer_tracking_rms.map_or("-".into(), |v| format!("{v:.3e} rad")),
             f.fell_at.map_or("-".into(), |t| format!("{t:.3} s"))
         ));
@@ -178,9 +180,16 @@ pub fn summary_table(out: &RunOutput) -> String {
         }
     }
     if let Some(r) = &out.residuals {
-        s.push_str(
-            "Huang residual audit along the engine run (RMS residual / RMS of the largest term):\n",
-        );
+        let m = &out.scene.scene.models;
+        let eq18 = match m.huang_eq18 {
+            crate::analytic::huang::Eq18Reading::AsPrinted => "v/h as printed",
+            crate::analytic::huang::Eq18Reading::FromAlphaY => "v/b from alpha_y",
+        };
+        s.push_str(&format!(
+            "Huang residual audit along the engine run (RMS residual / RMS of the largest term; I_xx {}, eq 18 {eq18}, eq 19 inertia {}):\n",
+            m.huang_inertia.name(),
+            m.huang_eq19.name()
+        ));
         for (name, x) in [
             ("eq 17 roll", &r.eq17),
             ("eq 18 pitch", &r.eq18),

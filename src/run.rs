@@ -429,7 +429,8 @@ fn run_huang(
     bicycle: &Bicycle,
     reading: InertiaReading,
 ) -> anyhow::Result<Driven> {
-    let p = HuangParameters::from_bicycle(bicycle, reading)?;
+    let p = HuangParameters::from_bicycle(bicycle, reading)?
+        .with_eq19_inertia(c.scene.scene.models.huang_eq19);
     if let Some(d) = c.replay_or_rider(&p, "eq 17") {
         return Ok(d);
     }
@@ -726,6 +727,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         .and_then(|e| {
             HuangParameters::from_bicycle(&bicycle, sc.models.huang_inertia)
                 .ok()
+                .map(|p| p.with_eq19_inertia(sc.models.huang_eq19))
                 .map(|p| residual_audit(&p, sc.models.huang_eq18, &e.states, dt))
         });
     events.sort_by(|a, b| a.time.total_cmp(&b.time));
@@ -785,8 +787,8 @@ pub fn reductions_text(b: &Bicycle, reading: InertiaReading) -> anyhow::Result<S
     ));
     match HuangParameters::from_bicycle(b, reading) {
         Ok(h) => s.push_str(&format!(
-            "huang ({}): m = {:.6} kg, a = {:.6} m, h = {:.6} m, b = {:.6} m, I_xx = {:.6} kg m^2 (mass centre: {:.6}), I_yy = {:.6} kg m^2, g = {}\n",
-            h.reading.name(), h.m, h.a, h.h, h.b, h.ixx, h.ixx_mass_centre, h.iyy, h.g
+            "huang ({}): m = {:.6} kg, a = {:.6} m, h = {:.6} m, b = {:.6} m, I_xx = {:.6} kg m^2 (mass centre: {:.6}), I_yy = {:.6} kg m^2, I_zz = {:.6} kg m^2, g = {}\n",
+            h.reading.name(), h.m, h.a, h.h, h.b, h.ixx, h.ixx_mass_centre, h.iyy, h.izz, h.g
         )),
         Err(e) => s.push_str(&format!("huang: {e}\n")),
     }

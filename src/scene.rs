@@ -6,7 +6,7 @@
 //! positive). See `scenes/*.toml` for annotated examples; [`EMBEDDED`] lists the scenes
 //! compiled into the binary.
 
-use crate::analytic::huang::{Eq18Reading, InertiaReading};
+use crate::analytic::huang::{Eq18Reading, Eq19Inertia, InertiaReading};
 use crate::bicycle::{params_file, presets, Bicycle};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -308,6 +308,9 @@ pub struct ModelsSpec {
     /// Huang's eq 18 coefficient reading.
     #[serde(default)]
     pub huang_eq18: Eq18Reading,
+    /// Huang's eq 19 inertia reading (`as_printed` I_yy or `yaw` I_zz).
+    #[serde(default)]
+    pub huang_eq19: Eq19Inertia,
 }
 
 fn default_models() -> Vec<String> {
@@ -321,6 +324,7 @@ impl Default for ModelsSpec {
             drive: DriveMode::default(),
             huang_inertia: InertiaReading::default(),
             huang_eq18: Eq18Reading::default(),
+            huang_eq19: Eq19Inertia::default(),
         }
     }
 }
@@ -560,9 +564,10 @@ pub fn locate_key(text: &str, dotted: &str) -> Option<usize> {
         }
     }
     fallback.or_else(|| {
-        // The table header itself, when the key is defaulted inside it.
-        let header = format!("[{}]", tables.join("."));
-        text.lines().position(|l| l.trim() == header).map(|i| i + 1)
+        // The table header itself: the key names a table (`steer`), or is defaulted inside
+        // one (`steer.filter_frequency` -> `[steer]`).
+        let header_of = |name: String| text.lines().position(|l| l.trim() == name).map(|i| i + 1);
+        header_of(format!("[{dotted}]")).or_else(|| header_of(format!("[{}]", tables.join("."))))
     })
 }
 

@@ -192,3 +192,18 @@ fn reductions_are_the_lumped_whole_bicycle() {
     assert!(HuangParameters::from_bicycle(&presets::tms(), InertiaReading::ContactLine).is_ok());
     assert!(AstromParameters::from_bicycle(&presets::tms()).is_ok());
 }
+
+#[test]
+fn huang_eq19_yaw_reading_uses_the_yaw_inertia_about_the_mass_centre() {
+    use bikecheck::analytic::huang::Eq19Inertia;
+    let b = presets::benchmark();
+    let mp = b.mass_properties();
+    let p = huang_params().with_eq19_inertia(Eq19Inertia::Yaw);
+    let pb = HuangParameters::from_bicycle(&b, InertiaReading::ContactLine).unwrap().with_eq19_inertia(Eq19Inertia::Yaw);
+    // Parallel-axis theorem about the vertical through the mass centre.
+    assert!((pb.izz - (mp.tzz - mp.total_mass * mp.x * mp.x)).abs() < 1e-12);
+    // At zero roll the steer decays at m v a / I_zz.
+    let v = 4.0;
+    let rate = huang::steer_rate_eq19(&p, v, 0.0, 0.01);
+    assert!(rel_err(rate, -p.m * v * p.a / p.izz * 0.01) < 1e-12);
+}

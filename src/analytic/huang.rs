@@ -58,6 +58,29 @@ pub enum Eq18Reading {
     FromAlphaY,
 }
 
+/// Which inertia eq (19) uses. The paper prints `I_y1y1` and says it assumes
+/// `I_y1y1 = I_z1z1`; eq (19) is the yaw (z) row of eq (16), so its inertia is really the yaw
+/// inertia, which for a real bicycle is far from the pitch inertia.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Eq19Inertia {
+    /// `I_y1y1`, the pitch inertia about the mass centre, as printed.
+    #[default]
+    AsPrinted,
+    /// `I_z1z1`, the yaw inertia about the mass centre (`T_zz - m x_T^2`).
+    Yaw,
+}
+
+impl Eq19Inertia {
+    /// Name as used in scene files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Eq19Inertia::AsPrinted => "as_printed",
+            Eq19Inertia::Yaw => "yaw",
+        }
+    }
+}
+
 /// How the steer evolves in a free run of the model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -90,8 +113,12 @@ pub struct HuangParameters {
     pub ixx_mass_centre: f64,
     /// Roll inertia used in eqs (17)-(18), per [`InertiaReading`], kg m^2.
     pub ixx: f64,
-    /// Pitch inertia I_y1y1 about the mass centre used in eq (19), kg m^2.
+    /// Pitch inertia I_y1y1 about the mass centre (wheels' spin inertias included), kg m^2.
     pub iyy: f64,
+    /// Yaw inertia I_z1z1 about the mass centre, `T_zz - m x_T^2`, kg m^2.
+    pub izz: f64,
+    /// Which of the two eq (19) uses.
+    pub eq19_inertia: Eq19Inertia,
     /// Which roll-inertia reading `ixx` is.
     pub reading: InertiaReading,
 }
@@ -136,8 +163,26 @@ impl HuangParameters {
             ixx_mass_centre,
             ixx,
             iyy: mp.iyy_mass_centre,
+            izz: mp.tzz - mp.total_mass * mp.x * mp.x,
+            eq19_inertia: Eq19Inertia::default(),
             reading,
         })
+    }
+
+    /// The same parameters with eq (19) using `inertia`.
+    pub fn with_eq19_inertia(self, inertia: Eq19Inertia) -> Self {
+        HuangParameters {
+            eq19_inertia: inertia,
+            ..self
+        }
+    }
+
+    /// The inertia eq (19) uses, kg m^2 (see [`Eq19Inertia`]).
+    pub fn eq19_i(&self) -> f64 {
+        match self.eq19_inertia {
+            Eq19Inertia::AsPrinted => self.iyy,
+            Eq19Inertia::Yaw => self.izz,
+        }
     }
 
     /// Natural rate of the uncontrolled fall, `sqrt(m g h / I_xx)`, 1/s.
@@ -167,7 +212,7 @@ pub fn roll_accel_eq17(p: &HuangParameters, speed: f64, roll: f64, steer: f64) -
 /// Steer rate from eq (19), public convention, rad/s.
 pub fn steer_rate_eq19(p: &HuangParameters, speed: f64, roll: f64, steer: f64) -> f64 {
     let (delta1, theta) = to_huang(roll, steer);
-    let theta_rate = -p.m * speed * p.a * theta / ((1.0 + delta1 * delta1) * p.iyy);
+    let theta_rate = -p.m * speed * p.a * theta / ((1.0 + delta1 * delta1) * p.eq19_i());
     from_huang(0.0, theta_rate).1
 }
 
@@ -215,8 +260,8 @@ pub fn eq18_terms(
     ]
 }
 
-/// Terms of eq (19), N m: `[(1 + delta1^2) I_yy theta', m v a theta]`; their sum is the
-/// residual.
+/// Terms of eq (19), N m: `[(1 + delta1^2) I theta', m v a theta]` with I per
+/// [`Eq19Inertia`]; their sum is the residual.
 pub fn eq19_terms(
     p: &HuangParameters,
     speed: f64,
@@ -227,7 +272,7 @@ pub fn eq19_terms(
     let (delta1, theta) = to_huang(roll, steer);
     let (_, theta_rate) = to_huang(0.0, steer_rate);
     [
-        (1.0 + delta1 * delta1) * p.iyy * theta_rate,
+        (1.0 + delta1 * delta1) * p.eq19_i() * theta_rate,
         p.m * speed * p.a * theta,
     ]
 }
