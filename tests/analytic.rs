@@ -199,7 +199,9 @@ fn huang_eq19_yaw_reading_uses_the_yaw_inertia_about_the_mass_centre() {
     let b = presets::benchmark();
     let mp = b.mass_properties();
     let p = huang_params().with_eq19_inertia(Eq19Inertia::Yaw);
-    let pb = HuangParameters::from_bicycle(&b, InertiaReading::ContactLine).unwrap().with_eq19_inertia(Eq19Inertia::Yaw);
+    let pb = HuangParameters::from_bicycle(&b, InertiaReading::ContactLine)
+        .unwrap()
+        .with_eq19_inertia(Eq19Inertia::Yaw);
     // Parallel-axis theorem about the vertical through the mass centre.
     assert!((pb.izz - (mp.tzz - mp.total_mass * mp.x * mp.x)).abs() < 1e-12);
     // At zero roll the steer decays at m v a / I_zz.
