@@ -7,6 +7,7 @@
 
 pub mod analytic;
 pub mod bicycle;
+pub mod cli_io;
 pub mod compare;
 pub mod control;
 pub mod engine;

@@ -115,9 +115,9 @@ fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>
     }
     let rep = EigenReport::new(&b, &speeds)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&rep)?);
+        bikecheck::outln!("{}", serde_json::to_string_pretty(&rep)?);
     } else {
-        print!("{}", rep.to_table());
+        bikecheck::out!("{}", rep.to_table());
     }
     if let Some(p) = plot_path {
         plot::root_locus(&rep, &p, None)?;
@@ -143,13 +143,13 @@ fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
             "astrom": bikecheck::analytic::astrom::AstromParameters::from_bicycle(&b).ok(),
             "whipple": bikecheck::analytic::whipple::WhippleModel::from_bicycle(&b).ok(),
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        bikecheck::outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{b}");
+        bikecheck::out!("{b}");
         if let Some(d) = presets::describe(&b.name) {
-            println!("  ({d})");
+            bikecheck::outln!("  ({d})");
         }
-        print!("{reductions}");
+        bikecheck::out!("{reductions}");
     }
     Ok(())
 }
@@ -157,7 +157,7 @@ fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
 fn cmd_scenes() -> Result<()> {
     for (name, _) in scene::EMBEDDED {
         let s = LoadedScene::embedded(name).expect("embedded")?;
-        println!("{name:<24} {}", s.scene.description);
+        bikecheck::outln!("{name:<24} {}", s.scene.description);
     }
     Ok(())
 }
@@ -194,7 +194,7 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         progress: true,
     };
     let out = run::run(&loaded, &opts)?;
-    print!("{}", report::summary_table(&out));
+    bikecheck::out!("{}", report::summary_table(&out));
     let mut wrote = Vec::new();
     if let Some(p) = &args.json {
         report::write_atomic(
@@ -222,7 +222,7 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         }
     }
     for w in wrote {
-        println!("wrote {w}");
+        bikecheck::outln!("wrote {w}");
     }
     if let Some(e) = out.engine.as_ref().and_then(|e| e.error.clone()) {
         eprintln!("error: {e}");

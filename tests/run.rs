@@ -298,3 +298,27 @@ fn scene_rules_for_steps_models_and_the_log_interval() {
         "{e}"
     );
 }
+
+#[test]
+fn a_closed_stdout_does_not_stop_the_recording() {
+    // `bikecheck | head -1`: the reader goes away after one line.
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("piped.rrd");
+    let mut child = bin()
+        .args(["run", "--duration", "1", "--rrd"])
+        .arg(&rrd)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    // The pipe's read end is dropped here.
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    assert!(first.starts_with("scene huang_balance"));
+    assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
+}

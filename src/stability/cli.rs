@@ -362,9 +362,9 @@ pub fn run_command(args: StabilityArgs) -> Result<()> {
     }
     let rep = rep?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rep.to_json())?);
+        crate::outln!("{}", serde_json::to_string_pretty(&rep.to_json())?);
     } else {
-        print!("{}", rep.to_table());
+        crate::out!("{}", rep.to_table());
     }
     if let Some(p) = &args.plot {
         let b = resolve_bicycle(&args.bicycle)?;

@@ -963,13 +963,13 @@ pub fn cmd_merge(args: MergeArgs) -> anyhow::Result<i32> {
 
 /// Print the boundary table and the files written; write the recording when asked.
 fn report_written(written: &output::Written, out: &Path, rrd: Option<&Path>) -> anyhow::Result<()> {
-    print!("{}", written.boundary_table);
+    crate::out!("{}", written.boundary_table);
     for f in &written.files {
-        println!("wrote {}", f.display());
+        crate::outln!("wrote {}", f.display());
     }
     if let Some(p) = rrd {
         let bytes = record::record_sweep(written, out, p)?;
-        println!(
+        crate::outln!(
             "wrote {} ({bytes} bytes): open it with `rerun {}`",
             p.display(),
             p.display()
