@@ -113,6 +113,7 @@ fn json_has_exactly_the_issue_keys() {
         dt: 2e-3,
         json: true,
         plot: None,
+        rrd: None,
         dt_study: false,
         reference_speed: 5.0,
         kick: StudySettings::default().kick,
@@ -184,4 +185,31 @@ fn engine_critical_speeds_match_the_benchmark_within_0_1_percent() {
     );
     assert!(ew.abs() < 1e-3, "weave {ew}");
     assert!(ec.abs() < 1e-3, "capsize {ec}");
+}
+
+#[test]
+fn the_study_recording_decodes_with_the_locus_series() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("stability.rrd");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
+        .args(["stability", "--speeds", "4:6.5:0.5", "--rrd"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = bikecheck::record::entity_row_counts(&rrd).unwrap();
+    // One row per speed plus the series' static style row, for engine and theory.
+    for path in [
+        "/locus/re/engine/0",
+        "/locus/re/theory/3",
+        "/locus/im/engine/3",
+    ] {
+        assert_eq!(rows.get(path), Some(&7), "{path}: {rows:?}");
+    }
+    assert!(rows.contains_key("/root_locus") && rows.contains_key("/table"));
+    assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
 }

@@ -35,6 +35,9 @@ pub struct StabilityArgs {
     /// Write a root-locus PNG with the engine's identified eigenvalues as markers.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
+    /// Write a Rerun recording of the study (root locus against speed, engine markers, table).
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
     /// Repeat the critical speeds and the eigenvalues at --reference-speed at 2 dt, dt and
     /// dt / 2, with Richardson extrapolation to dt -> 0 and the observed order.
     #[arg(long)]
@@ -344,6 +347,9 @@ pub fn run_command(args: StabilityArgs) -> Result<()> {
         crate::report::check_writable(p)
             .with_context(|| format!("--plot {}: cannot write there", p.display()))?;
     }
+    if let Some(p) = &args.rrd {
+        crate::record::check_output_path(p)?;
+    }
     let estimate = parse_speeds(&args.speeds).map_or(0, |s| s.len()) as u64
         + 2 * 8
         + if args.dt_study { 40 } else { 0 };
@@ -370,6 +376,26 @@ pub fn run_command(args: StabilityArgs) -> Result<()> {
         let b = resolve_bicycle(&args.bicycle)?;
         write_plot(&rep, &b, p)?;
         eprintln!("wrote root locus {}", p.display());
+    }
+    if let Some(p) = &args.rrd {
+        // The recording shows the root-locus picture too: the one just written, or a
+        // temporary one.
+        let tmp = std::env::temp_dir().join(format!("bikecheck-locus-{}.png", std::process::id()));
+        let picture = match &args.plot {
+            Some(pl) => Some(pl.clone()),
+            None => {
+                let b = resolve_bicycle(&args.bicycle)?;
+                write_plot(&rep, &b, &tmp).ok().map(|_| tmp.clone())
+            }
+        };
+        let bytes = super::record::record_study(&rep, picture.as_deref(), p);
+        let _ = std::fs::remove_file(&tmp);
+        let bytes = bytes?;
+        eprintln!(
+            "wrote Rerun recording {} ({bytes} bytes): open it with `rerun {}`",
+            p.display(),
+            p.display()
+        );
     }
     Ok(())
 }

@@ -22,6 +22,7 @@
 
 pub mod cli;
 pub mod identify;
+pub mod record;
 pub mod report;
 pub mod richardson;
 pub mod roots;
