@@ -153,15 +153,7 @@ pub fn pose(geo: &FrameGeometry, q: &Configuration) -> BicyclePose {
     let front_frame = Isometry3::from_parts(Translation3::from(front_hub.coords), front_rot);
     let front_axle = front_rot * Vector3::y();
     let front_contact = rim_lowest_point(&front_hub, &front_axle, geo.front_radius);
-    let steer_axis = rot * geo.steer_axis;
-    let axis_point = rear_frame * Point3::from(geo.steer_axis_point);
-    // Intersect the axis line with the ground plane z = 0 (the axis is never horizontal for
-    // |lambda| < pi/2 and small roll and pitch; fall back to its stored point otherwise).
-    let steer_axis_ground = if steer_axis.z.abs() > 1e-9 {
-        axis_point - steer_axis * (axis_point.z / steer_axis.z)
-    } else {
-        axis_point
-    };
+    let (steer_axis_ground, steer_axis) = steer_axis_on_ground(geo, &rear_frame);
     BicyclePose {
         rear_frame,
         front_frame,
@@ -172,6 +164,24 @@ pub fn pose(geo: &FrameGeometry, q: &Configuration) -> BicyclePose {
         steer_axis_ground,
         steer_axis,
     }
+}
+
+/// The steer axis of a rear frame posed at `rear_frame` (origin at the rear hub): where it
+/// meets the ground plane z = 0, and its upward unit direction, world frame. The axis is never
+/// horizontal for |lambda| < pi/2 and small roll and pitch; if it is, its stored point is
+/// returned.
+pub fn steer_axis_on_ground(
+    geo: &FrameGeometry,
+    rear_frame: &Isometry3<f64>,
+) -> (Point3<f64>, Vector3<f64>) {
+    let steer_axis = rear_frame.rotation * geo.steer_axis;
+    let axis_point = rear_frame * Point3::from(geo.steer_axis_point);
+    let ground = if steer_axis.z.abs() > 1e-9 {
+        axis_point - steer_axis * (axis_point.z / steer_axis.z)
+    } else {
+        axis_point
+    };
+    (ground, steer_axis)
 }
 
 /// Pitch (rad, nose down positive) for which the front wheel touches the ground, given roll

@@ -122,13 +122,8 @@ pub(crate) fn bicycle_pose(scene: &Scene, s: &[BodyState; 4]) -> BicyclePose {
     let rear_frame = rear_frame_hub_pose(scene, &s[REAR_FRAME].pose);
     let rear_contact = tyre_point(scene, s, 0);
     let front_contact = tyre_point(scene, s, 1);
-    let steer_axis = rear_frame.rotation * geo.steer_axis;
-    let axis_point = rear_frame * Point3::from(geo.steer_axis_point);
-    let steer_axis_ground = if steer_axis.z.abs() > 1e-9 {
-        axis_point - steer_axis * (axis_point.z / steer_axis.z)
-    } else {
-        axis_point
-    };
+    let (steer_axis_ground, steer_axis) =
+        crate::bicycle::geometry::steer_axis_on_ground(geo, &rear_frame);
     BicyclePose {
         rear_frame,
         front_frame: s[FRONT_FRAME].pose,
