@@ -449,6 +449,25 @@ pub fn record_file_with(
     pending.commit()
 }
 
+/// Send `root` as the recording's active and default layout (no automatic views): used by
+/// the recordings that are not a run's (sweeps, stability studies).
+pub fn send_layout(
+    rec: &RecordingStream,
+    root: impl Into<rerun::blueprint::ContainerLike>,
+) -> Result<(), RecordError> {
+    use rerun::blueprint::{Blueprint, BlueprintActivation};
+    Blueprint::new(root)
+        .with_auto_views(false)
+        .send(
+            rec,
+            BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        )
+        .map_err(|e| RecordError::Rerun(e.to_string()))
+}
+
 /// The 3D camera: behind and to the right of the bicycle's start, above the rider. With an
 /// engine run the view looks through [`CHASE_CAMERA`], which follows the bicycle; without one,
 /// the first ghost is tracked.

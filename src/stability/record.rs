@@ -9,10 +9,7 @@
 use super::report::StudyReport;
 use crate::analytic::whipple::Complex;
 use crate::record::{self, shapes::source_colour, RecordError};
-use rerun::blueprint::{
-    Blueprint, BlueprintActivation, Horizontal, Spatial2DView, TextDocumentView, TimeSeriesView,
-    Vertical,
-};
+use rerun::blueprint::{Horizontal, Spatial2DView, TextDocumentView, TimeSeriesView, Vertical};
 use rerun::{Color, EncodedImage, Scalars, SeriesLines, SeriesPoints, TextDocument, TimeColumn};
 use std::path::Path;
 
@@ -105,16 +102,10 @@ pub fn record_study(
                 .into(),
             TextDocumentView::new("Table").with_origin("table").into(),
         ]);
-        Blueprint::new(Horizontal::new([plots.into(), side.into()]).with_column_shares([1.4, 1.0]))
-            .with_auto_views(false)
-            .send(
-                rec,
-                BlueprintActivation {
-                    make_active: true,
-                    make_default: true,
-                },
-            )
-            .map_err(|e| RecordError::Rerun(e.to_string()))?;
+        record::send_layout(
+            rec,
+            Horizontal::new([plots.into(), side.into()]).with_column_shares([1.4, 1.0]),
+        )?;
         Ok(())
     })
 }

@@ -253,40 +253,9 @@ impl Settings {
     }
 }
 
-/// A sweep file that cannot be used, located in its file.
-#[derive(Debug, thiserror::Error)]
-pub enum SweepError {
-    /// The file cannot be read.
-    #[error("{path}: cannot read")]
-    Io {
-        /// File path.
-        path: String,
-        /// Underlying error.
-        source: std::io::Error,
-    },
-    /// TOML syntax, unknown key or wrong type (toml's message has line, column and key).
-    #[error("{path}: {message}")]
-    Parse {
-        /// File path.
-        path: String,
-        /// toml's message.
-        message: String,
-    },
-    /// A value that parses but is not allowed.
-    #[error("{path}:{line}: key '{key}' = {value}: {allowed}")]
-    Invalid {
-        /// File path.
-        path: String,
-        /// 1-based line (0 when the key is absent and a default is wrong).
-        line: usize,
-        /// Dotted key in the sweep file.
-        key: String,
-        /// The value, as text.
-        value: String,
-        /// What is allowed.
-        allowed: String,
-    },
-}
+/// A sweep file that cannot be used, located in its file: the same located errors (file,
+/// line, key, what is allowed) as a scene file's.
+pub type SweepError = SceneError;
 
 /// A loaded, validated sweep: its settings and the base scene.
 #[derive(Debug, Clone)]

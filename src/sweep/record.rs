@@ -9,10 +9,7 @@
 
 use super::output::{passes, Written};
 use crate::record::{self, RecordError};
-use rerun::blueprint::{
-    Blueprint, BlueprintActivation, ContainerLike, Grid, Horizontal, Spatial2DView,
-    TextDocumentView,
-};
+use rerun::blueprint::{ContainerLike, Grid, Horizontal, Spatial2DView, TextDocumentView};
 use rerun::{Color, EncodedImage, LineStrips2D, Points2D, TextDocument};
 use std::path::Path;
 
@@ -144,16 +141,7 @@ pub fn record_sweep(w: &Written, out_dir: &Path, path: &Path) -> Result<u64, Rec
                 .into(),
         ])
         .with_column_shares([3.0, 1.0]);
-        Blueprint::new(root)
-            .with_auto_views(false)
-            .send(
-                rec,
-                BlueprintActivation {
-                    make_active: true,
-                    make_default: true,
-                },
-            )
-            .map_err(|e| RecordError::Rerun(e.to_string()))?;
+        record::send_layout(rec, root)?;
         rec.log_static(
             "summary",
             &TextDocument::from_markdown(format!(
