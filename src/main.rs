@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use bikecheck::analytic::whipple::EigenReport;
-use bikecheck::bicycle::{params_file, presets};
+use bikecheck::bicycle::presets;
 use bikecheck::record::{self, RecordSettings, Sink};
 use bikecheck::run::{self, RunOptions};
 use bikecheck::scene::{self, LoadedScene};
@@ -35,7 +35,8 @@ enum Command {
     Run(RunArgs),
     /// Eigenvalues of the linear Whipple model against speed, weave and capsize speeds.
     Eigen {
-        /// Preset name (benchmark, huang, tms) or a BicycleParameters *Benchmark.txt file.
+        /// Preset name (benchmark, huang, tms), a BicycleParameters *Benchmark.txt file, or
+        /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides.
         #[arg(long, default_value = "benchmark")]
         bicycle: String,
         /// Speeds START:STOP:STEP in m/s (inclusive).
@@ -50,7 +51,8 @@ enum Command {
     },
     /// The bicycle's 25 parameters and every derived quantity (each model's reduction).
     Bicycle {
-        /// Preset name (benchmark, huang, tms) or a BicycleParameters *Benchmark.txt file.
+        /// Preset name (benchmark, huang, tms), a BicycleParameters *Benchmark.txt file, or
+        /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides.
         #[arg(long, default_value = "benchmark")]
         bicycle: String,
         /// Print JSON.
@@ -107,7 +109,7 @@ fn parse_speeds(s: &str) -> Result<Vec<f64>> {
 }
 
 fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>) -> Result<()> {
-    let b = params_file::resolve(bicycle)?;
+    let b = bikecheck::scene::resolve_bicycle_spec(bicycle)?;
     let speeds = parse_speeds(speeds)?;
     if let Some(p) = &plot_path {
         report::check_writable(p)
@@ -127,7 +129,7 @@ fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>
 }
 
 fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
-    let b = params_file::resolve(bicycle)?;
+    let b = bikecheck::scene::resolve_bicycle_spec(bicycle)?;
     b.validate()?;
     let reductions = run::reductions_text(&b, Default::default())?;
     if json {

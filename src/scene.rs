@@ -912,6 +912,17 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// Resolve a `--bicycle` argument: `scene:NAME|FILE.toml` is the bicycle of a scene (embedded
+/// name or TOML file) with its overrides; anything else is a preset name or a
+/// BicycleParameters file ([`crate::bicycle::params_file::resolve`]).
+pub fn resolve_bicycle_spec(spec: &str) -> anyhow::Result<Bicycle> {
+    if let Some(scene) = spec.strip_prefix("scene:") {
+        let loaded = LoadedScene::load(scene)?;
+        return Ok(loaded.bicycle()?);
+    }
+    crate::bicycle::params_file::resolve(spec)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

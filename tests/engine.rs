@@ -199,11 +199,12 @@ fn upright_without_kick_stays_upright_for_10_s() {
         SteerInput::Free,
     );
     let max_roll = h.iter().map(|s| s.roll.abs()).fold(0.0, f64::max);
-    // Normal forces against the static lever rule: N_F = m g x_T / w, N_R = m g - N_F.
+    // The engine's normal forces against the static lever rule of `static_wheel_loads`.
     let b = presets::benchmark();
-    let mp = b.mass_properties();
-    let weight = mp.total_mass * b.gravity;
-    let n_front = weight * mp.x / b.wheelbase;
+    let (n_rear, n_front) = b
+        .mass_properties()
+        .static_wheel_loads(b.wheelbase, b.gravity);
+    let weight = n_rear + n_front;
     let end = h.last().unwrap();
     let err_n = ((end.front_normal_force - n_front).abs() / n_front)
         .max((end.rear_normal_force - (weight - n_front)).abs() / (weight - n_front));

@@ -105,24 +105,51 @@ fn engine_errors_name_what_is_wrong() {
     assert!(e.to_string().contains("speed"), "{e}");
 }
 
+/// `bikecheck stability ARGS...` parsed by the command's own clap definition (its defaults).
+fn stability_args(argv: &[&str]) -> StabilityArgs {
+    use clap::Parser;
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: StabilityArgs,
+    }
+    Cli::parse_from(std::iter::once("stability").chain(argv.iter().copied())).args
+}
+
+#[test]
+fn a_bicycle_that_cannot_stand_on_one_sided_contact_is_explained_not_run() {
+    // The two-mass skate's mass centre is ahead of its front contact: the static rear load
+    // is negative (m_T g (1 - x_T / w) = 11 * 9.81 * (1 - 1.1775) = -19.3 N with the scene's
+    // small wheels), so no engine run can identify eigenvalues; the error says why and
+    // gives the linear model's critical speeds instead.
+    let e = bikecheck::stability::cli::study(&stability_args(&["--bicycle", "scene:tms"]), &|| {
+        panic!("no engine run may start")
+    })
+    .unwrap_err();
+    let msg = format!("{e:#}");
+    assert!(msg.contains("static rear wheel load is -19.3"), "{msg}");
+    let skate = bikecheck::scene::resolve_bicycle_spec("scene:tms").unwrap();
+    let weave = WhippleModel::from_bicycle(&skate)
+        .unwrap()
+        .weave_speed()
+        .unwrap();
+    assert!(
+        msg.contains(&format!("weave speed {weave:.4} m/s")),
+        "{msg}"
+    );
+}
+
 #[test]
 fn json_has_exactly_the_issue_keys() {
-    let args = StabilityArgs {
-        bicycle: "benchmark".into(),
-        speeds: "5:5.5:0.5".into(),
-        dt: 2e-3,
-        json: true,
-        plot: None,
-        rrd: None,
-        dt_study: false,
-        reference_speed: 5.0,
-        kick: StudySettings::default().kick,
-        window: 2.0,
-        sample: 0.01,
-        amplitude_limit: StudySettings::default().amplitude_limit,
-        skip: StudySettings::default().skip,
-        order: 2,
-    };
+    let args = stability_args(&[
+        "--speeds",
+        "5:5.5:0.5",
+        "--dt",
+        "2e-3",
+        "--json",
+        "--window",
+        "2",
+    ]);
     let rep = bikecheck::stability::cli::study(&args, &|| {}).expect("study");
     let j = rep.to_json();
     let keys = |v: &serde_json::Value| {
@@ -150,8 +177,10 @@ fn json_has_exactly_the_issue_keys() {
 }
 
 /// CI-sized check of both critical speeds: root finding from a bracket of +-0.5 % around the
-/// published values, every evaluation a fresh engine run. At the default 1 ms step the
-/// engine's capsize speed is 0.16 % low (a first-order dt error, see `bikecheck stability --dt-study`), so the check runs at 0.5 ms, where both are within 0.1 %.
+/// published values, every evaluation a fresh engine run, with the study's step-tied contact.
+/// The errors are first order in dt (`bikecheck stability --dt-study`); to keep CI short the
+/// check runs at 0.5 ms, 4 times the study's default step, where both are still within 0.1 %
+/// (measured +0.064 % and -0.028 % with this test's 6 s window).
 #[test]
 fn engine_critical_speeds_match_the_benchmark_within_0_1_percent() {
     let b = presets::benchmark();

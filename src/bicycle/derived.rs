@@ -85,6 +85,17 @@ impl MassProperties {
         -self.z
     }
 
+    /// Static normal loads of the upright bicycle at rest on level ground, (rear, front), N:
+    /// the moment balance about each contact, N_F = m_T g x_T / w and N_R = m_T g - N_F.
+    /// A negative load means the bicycle cannot stand on one-sided ground contact (its mass
+    /// centre lies behind the rear contact or ahead of the front one), which the bilateral
+    /// constraints of the linear models hide.
+    pub fn static_wheel_loads(&self, wheelbase: f64, gravity: f64) -> (f64, f64) {
+        let weight = self.total_mass * gravity;
+        let front = weight * self.x / wheelbase;
+        (weight - front, front)
+    }
+
     /// Roll inertia about the longitudinal axis through the mass centre,
     /// T_xx - m_T z_T^2, kg m^2.
     pub fn ixx_mass_centre(&self) -> f64 {

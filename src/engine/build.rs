@@ -4,7 +4,7 @@
 
 use super::contact::{Tyre, TyreHook, WheelContact};
 use super::convert::{iso_to_g, mat_to_g, vec_to_g};
-use super::{EngineError, EngineSettings, InitialState};
+use super::{ContactSoftness, EngineError, EngineSettings, InitialState};
 use crate::bicycle::geometry::{
     pitch_for_contact, pose, BicyclePose, Configuration, FrameGeometry,
 };
@@ -153,6 +153,18 @@ pub(crate) fn check_settings(b: &Bicycle, s: &EngineSettings) -> Result<(), Engi
     }
     if !(s.friction.is_finite() && s.friction >= 0.0) {
         return Err(bad("friction", s.friction, "a Coulomb coefficient >= 0"));
+    }
+    if let ContactSoftness::StepTied {
+        dt_omega,
+        damping_ratio,
+    } = s.contact
+    {
+        if !(dt_omega.is_finite() && dt_omega > 0.0) {
+            return Err(bad("contact dt_omega", dt_omega, "a positive number"));
+        }
+        if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
+            return Err(bad("contact damping_ratio", damping_ratio, "a ratio >= 0"));
+        }
     }
     let r_min = b.rear_wheel.radius.min(b.front_wheel.radius);
     if !(s.tyre_crown_radius.is_finite()
@@ -424,6 +436,11 @@ pub(crate) fn build(
     ip.max_ccd_substeps = 0;
     // Recycling would reuse stale contact points (hook pairs are never recycled anyway).
     ip.contact_recycling = false;
+    if let Some((hz, zeta)) = s.contact.spring(s.dt) {
+        // The ground is fixed: rapier uses the static softness for these contacts.
+        ip.static_contact_softness = rapier3d_f64::dynamics::SpringCoefficients::new(hz, zeta);
+        ip.contact_softness = ip.static_contact_softness;
+    }
     // Let divergence show as non-finite numbers instead of being clamped at 400 m/s.
     ip.normalized_max_linear_velocity = f64::MAX;
 

@@ -47,6 +47,8 @@ pub struct EngineSettings {
     /// Crown radius rho of a toroidal tyre, m (default 0 = knife edge). The wheel radius stays
     /// the hub height of the upright wheel; the tyre cross-section is a circle of radius rho.
     pub tyre_crown_radius: f64,
+    /// Compliance of the tyre-ground contact in rapier's soft-constraint solver.
+    pub contact: ContactSoftness,
     /// Rear-wheel drive.
     pub drive: Drive,
     /// How [`SteerInput::Angle`] is realised.
@@ -76,8 +78,55 @@ impl Default for EngineSettings {
             substeps: 4,
             friction: 1.0,
             tyre_crown_radius: 0.0,
+            contact: ContactSoftness::RapierDefault,
             drive: Drive::Free,
             steer_servo: SteerServo::Implicit,
+        }
+    }
+}
+
+/// Compliance of the tyre-ground contact. rapier solves contacts as soft constraints: a
+/// spring of natural frequency f and damping ratio zeta, applied per substep through its
+/// error-reduction and constraint-force-mixing factors (rapier's `SpringCoefficients`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactSoftness {
+    /// rapier's own softness for contacts with the fixed ground (60 Hz, zeta = 10). Its
+    /// frequency is fixed in time, so the contact stays compliant as dt -> 0: the engine then
+    /// converges to a bicycle on slightly springy, heavily damped ground, not to the rigid
+    /// contact of the Whipple model. The benchmark's capsize speed comes out about 0.06 %
+    /// high in that limit (`bikecheck stability --contact rapier --dt-study`).
+    #[default]
+    RapierDefault,
+    /// A natural frequency tied to the step, f = dt_omega / (2 pi dt), so the per-step
+    /// correction factors do not depend on dt and the contact becomes rigid as dt -> 0: the
+    /// engine converges to the Whipple model's rolling constraint (errors about halve with
+    /// each halving of dt).
+    StepTied {
+        /// Product of the step and the contact's angular frequency, dimensionless (> 0).
+        dt_omega: f64,
+        /// Damping ratio, dimensionless (>= 0).
+        damping_ratio: f64,
+    },
+}
+
+impl ContactSoftness {
+    /// The step-tied softness measured best for the benchmark bicycle's self-stability
+    /// (`dt_omega` = 3, zeta = 0.1: clean first-order convergence of both critical speeds).
+    pub const STEP_TIED: ContactSoftness = ContactSoftness::StepTied {
+        dt_omega: 3.0,
+        damping_ratio: 0.1,
+    };
+
+    /// rapier's spring coefficients for a step of `dt` s: (natural frequency Hz, damping
+    /// ratio), or `None` to keep rapier's default.
+    pub fn spring(&self, dt: f64) -> Option<(f64, f64)> {
+        match *self {
+            ContactSoftness::RapierDefault => None,
+            ContactSoftness::StepTied {
+                dt_omega,
+                damping_ratio,
+            } => Some((dt_omega / (std::f64::consts::TAU * dt), damping_ratio)),
         }
     }
 }

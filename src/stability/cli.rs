@@ -8,7 +8,8 @@ use super::{
     CriticalSpeed, EngineCritical, StudyError, StudySettings,
 };
 use crate::analytic::whipple::{Complex, EigenReport, WhippleModel};
-use crate::bicycle::{params_file, Bicycle};
+use crate::bicycle::Bicycle;
+use crate::engine::ContactSoftness;
 use crate::plot::{self, EigenMarker, MarkerSet};
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
@@ -26,9 +27,19 @@ pub struct StabilityArgs {
     /// Initial speeds START:STOP:STEP in m/s (inclusive).
     #[arg(long, default_value = "2:8:0.25")]
     pub speeds: String,
-    /// Engine time step, s.
-    #[arg(long, default_value_t = 1e-3, value_name = "S")]
+    /// Engine time step, s. The default, 0.125 ms, is the largest step at which the benchmark's
+    /// weave eigenvalue at 5 m/s is within 0.1 % (0.05 % measured); the errors about halve
+    /// with each halving of dt (see --dt-study).
+    #[arg(long, default_value_t = StudySettings::default().dt, value_name = "S")]
     pub dt: f64,
+    /// rapier solver substeps per engine step.
+    #[arg(long, default_value_t = StudySettings::default().substeps)]
+    pub substeps: usize,
+    /// Tyre-ground contact compliance: `step-tied` (stiffness tied to the step, so the engine
+    /// converges to the theory's rigid rolling contact as dt -> 0) or `rapier` (rapier's
+    /// default 60 Hz soft contact, which stays compliant as dt -> 0).
+    #[arg(long, value_enum, default_value = "step-tied")]
+    pub contact: ContactArg,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -38,8 +49,8 @@ pub struct StabilityArgs {
     /// Write a Rerun recording of the study (root locus against speed, engine markers, table).
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
-    /// Repeat the critical speeds and the eigenvalues at --reference-speed at 2 dt, dt and
-    /// dt / 2, with Richardson extrapolation to dt -> 0 and the observed order.
+    /// Repeat the critical speeds and the eigenvalues at --reference-speed at 4 dt, 2 dt and
+    /// dt, with Richardson extrapolation to dt -> 0 and the observed order.
     #[arg(long)]
     pub dt_study: bool,
     /// Speed of the dt study's eigenvalues, m/s.
@@ -65,20 +76,34 @@ pub struct StabilityArgs {
     pub order: usize,
 }
 
+/// `--contact`: the engine's tyre-ground contact compliance.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactArg {
+    /// Stiffness tied to the step ([`ContactSoftness::STEP_TIED`]).
+    StepTied,
+    /// rapier's default soft contact ([`ContactSoftness::RapierDefault`]).
+    Rapier,
+}
+
+impl ContactArg {
+    /// The engine setting.
+    pub fn softness(self) -> ContactSoftness {
+        match self {
+            ContactArg::StepTied => ContactSoftness::STEP_TIED,
+            ContactArg::Rapier => ContactSoftness::RapierDefault,
+        }
+    }
+}
+
 /// Parse `START:STOP:STEP` (m/s, inclusive, STEP > 0, START > 0).
 pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
     // Each speed is an engine run: at most 10,000, and a forward speed > 0.
     crate::range::parse_speed_range(s, 1e-3, 10_000, "2:8:0.25").map_err(anyhow::Error::msg)
 }
 
-/// Resolve `--bicycle`: `scene:SPEC` takes the bicycle of a scene (embedded name or TOML file)
-/// with its overrides; anything else goes to [`params_file::resolve`].
+/// Resolve `--bicycle` (see [`crate::scene::resolve_bicycle_spec`]).
 pub fn resolve_bicycle(spec: &str) -> Result<Bicycle> {
-    if let Some(scene) = spec.strip_prefix("scene:") {
-        let loaded = crate::scene::LoadedScene::load(scene)?;
-        return Ok(loaded.bicycle()?);
-    }
-    params_file::resolve(spec)
+    crate::scene::resolve_bicycle_spec(spec)
 }
 
 /// A progress bar over engine runs, on a terminal only.
@@ -106,6 +131,8 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
     let speeds = parse_speeds(&args.speeds)?;
     let st = StudySettings {
         dt: args.dt,
+        substeps: args.substeps,
+        contact: args.contact.softness(),
         kick: args.kick,
         window: args.window,
         sample: args.sample,
@@ -119,6 +146,30 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
         bail!(
             "--reference-speed {}: expected a positive speed in m/s",
             args.reference_speed
+        );
+    }
+    // One-sided ground contact cannot hold a bicycle whose mass centre is outside the
+    // wheelbase: it tips over a wheel at once, whatever the speed (the two-mass skate).
+    let mp = b.mass_properties();
+    let (rear, front) = mp.static_wheel_loads(b.wheelbase, b.gravity);
+    if rear < 0.0 || front < 0.0 {
+        let fmt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.4} m/s"));
+        bail!(
+            "bicycle '{}': its mass centre is {:.4} m ahead of the rear contact with a wheelbase \
+             of {:.4} m, so the static {} wheel load is {:.3} N (negative). The engine's tyres \
+             touch the ground from above only, so this bicycle tips over its {} wheel at any \
+             speed and has no small-perturbation eigenvalues to identify. The linear Whipple \
+             model, whose contacts are bilateral, says: weave speed {}, capsize speed {} \
+             (`bikecheck eigen --bicycle {}`).",
+            b.name,
+            mp.x,
+            b.wheelbase,
+            if rear < 0.0 { "rear" } else { "front" },
+            rear.min(front),
+            if rear < 0.0 { "front" } else { "rear" },
+            fmt(model.weave_speed()),
+            fmt(model.capsize_speed()),
+            args.bicycle
         );
     }
     let runs = AtomicUsize::new(0);
@@ -177,11 +228,10 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
 /// Relative half-width of the bracket around the main step's critical speed at other steps.
 pub const DT_STUDY_BRACKET: f64 = 0.005;
 
-/// Steps of the dt study as multiples of the main step. The three finest give the Richardson
-/// extrapolation and the observed order; the coarsest (2 ms at the default step) is shown
-/// because for the benchmark's capsize speed it is not yet in the asymptotic range (the
-/// differences between steps are not monotone there).
-pub const DT_STUDY_FACTORS: [f64; 4] = [2.0, 1.0, 0.5, 0.25];
+/// Steps of the dt study as multiples of the main step: coarser ones, so that the study costs
+/// under twice the main run. The three give the Richardson extrapolation and the observed
+/// order.
+pub const DT_STUDY_FACTORS: [f64; 3] = [4.0, 2.0, 1.0];
 
 /// The dt study: at each step of [`DT_STUDY_FACTORS`] (the main step's critical speeds
 /// reused), the critical speeds (bracketed around the main step's) and the eigenvalues at
@@ -233,7 +283,7 @@ pub fn dt_study(
     let results: Vec<AtDt> = dts
         .iter()
         .enumerate()
-        .map(|(k, &dt)| at(dt, k == 1 && dt == st.dt))
+        .map(|(k, &dt)| at(dt, DT_STUDY_FACTORS[k] == 1.0))
         .collect::<Result<_, _>>()?;
     let mean_ref = results.iter().map(|r| r.mean_speed).sum::<f64>() / results.len() as f64;
     let theory_ref = super::identify::classify(&theory_eigenvalues(model, mean_ref));

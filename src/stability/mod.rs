@@ -31,7 +31,9 @@ pub use cli::{run_command, StabilityArgs};
 
 use crate::analytic::whipple::{Complex, ModelError, WhippleModel};
 use crate::bicycle::Bicycle;
-use crate::engine::{Drive, Engine, EngineError, EngineSettings, InitialState, SteerInput};
+use crate::engine::{
+    ContactSoftness, Drive, Engine, EngineError, EngineSettings, InitialState, SteerInput,
+};
 use identify::{BicycleModes, Identified, IdentifyError};
 use rayon::prelude::*;
 
@@ -42,6 +44,9 @@ pub struct StudySettings {
     pub dt: f64,
     /// rapier solver substeps per step.
     pub substeps: usize,
+    /// Tyre-ground contact compliance (default: step-tied, so that the engine converges to
+    /// the rigid rolling contact of the theory as dt -> 0).
+    pub contact: ContactSoftness,
     /// Initial roll rate (the kick), rad/s. Small, so that the run stays linear.
     pub kick: f64,
     /// Start of the fit window, s after release: skips the first instants, where the tyres
@@ -66,8 +71,9 @@ pub struct StudySettings {
 impl Default for StudySettings {
     fn default() -> Self {
         StudySettings {
-            dt: 1e-3,
+            dt: 1.25e-4,
             substeps: 4,
+            contact: ContactSoftness::STEP_TIED,
             kick: 0.001,
             skip: 0.05,
             window: 8.0,
@@ -251,6 +257,7 @@ pub fn identify_at(
     let settings = EngineSettings {
         dt: st.dt,
         substeps: st.substeps,
+        contact: st.contact,
         drive: Drive::Free,
         ..Default::default()
     };

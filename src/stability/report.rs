@@ -141,6 +141,18 @@ fn complex_json(z: &[Complex]) -> Value {
     Value::Array(z.iter().map(|z| json!({"re": z.re, "im": z.im})).collect())
 }
 
+/// One line on the contact compliance, for the table.
+pub fn contact_label(c: &crate::engine::ContactSoftness) -> String {
+    match c.spring(1.0) {
+        None => "rapier's default soft contact (60 Hz, zeta 10)".into(),
+        Some((f_dt, zeta)) => format!(
+            "step-tied contact (f = {} / dt, zeta {})",
+            super::fmt_g(f_dt),
+            super::fmt_g(zeta)
+        ),
+    }
+}
+
 impl StudyReport {
     /// The JSON document (see the module docs for the exact shape).
     pub fn to_json(&self) -> Value {
@@ -192,11 +204,12 @@ impl StudyReport {
         let st = &self.settings;
         let _ = writeln!(
             s,
-            "Engine self-stability: '{}', rapier3d multibody at dt = {} ms x {} substeps, free \
-             steer, no drive, against the linearised Whipple model (Meijaard et al. 2007)",
+            "Engine self-stability: '{}', rapier3d multibody at dt = {} ms x {} substeps, {}, \
+             free steer, no drive, against the linearised Whipple model (Meijaard et al. 2007)",
             self.bicycle,
             super::fmt_g(1e3 * st.dt),
-            st.substeps
+            st.substeps,
+            contact_label(&st.contact)
         );
         let _ = writeln!(s, "identification: {}", st.method());
         let _ = writeln!(
