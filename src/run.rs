@@ -359,6 +359,76 @@ impl roll_model::RollModel for WhippleRollRow<'_> {
     }
 }
 
+/// A steer signal seen from `t0`: `sample(t)` is the inner signal at `t0 + t`.
+struct Shifted<'a> {
+    inner: &'a dyn SteerSignal,
+    t0: f64,
+}
+
+impl SteerSignal for Shifted<'_> {
+    fn sample(&self, t: f64) -> SteerSample {
+        self.inner.sample(self.t0 + t)
+    }
+}
+
+/// Predictions restarted from the engine every `every` samples, stitched into one trajectory
+/// of `n` samples at step `dt`: segment k starts at sample k * every from the engine's roll,
+/// roll rate, heading and rear-contact position there, runs `segment(t0, anchor, len)` (a
+/// model run from t = 0 with `len` samples, its heading and position starting at 0), and is
+/// placed in the world by the engine's heading and position at t0. The error then measures
+/// how well the model predicts over one horizon, not how an open-loop unstable roll mode
+/// amplifies a tiny mismatch over the whole run.
+pub fn stitch_restarts(
+    n: usize,
+    every: usize,
+    dt: f64,
+    anchors: &[EngineState],
+    segment: &dyn Fn(f64, &EngineState, usize) -> anyhow::Result<Trajectory>,
+) -> anyhow::Result<Trajectory> {
+    let every = every.max(1);
+    let mut out = Trajectory::with_capacity(n);
+    let mut torque = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let len = every.min(n - start);
+        let a = anchors
+            .get(start)
+            .or(anchors.last())
+            .ok_or_else(|| anyhow::anyhow!("no engine state to restart from"))?;
+        let t0 = start as f64 * dt;
+        let seg = segment(t0, a, len)?;
+        if seg.len() < len {
+            anyhow::bail!(
+                "model segment at t = {t0} s ended after {} samples",
+                seg.len()
+            );
+        }
+        // Model frame: heading 0 along +x, y to the left; world: the engine's at t0.
+        let (sin, cos) = a.yaw.sin_cos();
+        let (x0, y0) = (a.rear_contact[0], a.rear_contact[1]);
+        for k in 0..len {
+            let (xs, ys) = (seg.x[k], seg.y[k]);
+            out.push(
+                t0 + seg.time[k],
+                seg.roll[k],
+                seg.roll_rate[k],
+                seg.steer[k],
+                seg.steer_rate[k],
+                a.yaw + seg.yaw[k],
+                seg.yaw_rate[k],
+                x0 + cos * xs + sin * ys,
+                y0 - sin * xs + cos * ys,
+            );
+        }
+        torque.extend(seg.steer_torque.iter().take(len));
+        start += len;
+    }
+    if torque.len() == out.len() {
+        out.steer_torque = torque;
+    }
+    Ok(out)
+}
+
 /// What a model run needs from the scene, shared by every model.
 struct ModelContext<'a> {
     scene: &'a LoadedScene,
@@ -366,6 +436,9 @@ struct ModelContext<'a> {
     n: usize,
     /// The engine's measured steer, when the drive is replay.
     history: Option<&'a dyn SteerSignal>,
+    /// With replay and a `replay_horizon`: the engine's states (one per sample) and the
+    /// number of samples between restarts.
+    restarts: Option<(&'a [EngineState], usize)>,
     rider: Option<&'a Rider>,
     /// The scene's prescribed steer signal (prescribed scenes only).
     prescribed: Option<SignalSteer>,
@@ -393,13 +466,58 @@ impl ModelContext<'_> {
         )
     }
 
+    /// A model fed the engine's measured steer `h`: one prediction over the whole run, or,
+    /// with a replay horizon, predictions restarted from the engine's state every horizon
+    /// ([`stitch_restarts`]). `run(signal, roll0, roll_rate0, samples)` runs the model from
+    /// t = 0 of `signal`.
+    fn replayed(
+        &self,
+        h: &dyn SteerSignal,
+        run: &dyn Fn(&dyn SteerSignal, f64, f64, usize) -> anyhow::Result<Trajectory>,
+    ) -> anyhow::Result<Trajectory> {
+        let i = self.initial();
+        match self.restarts {
+            None => run(h, i.roll, i.roll_rate, self.n),
+            Some((states, every)) => {
+                stitch_restarts(self.n, every, self.dt, states, &|t0, a, len| {
+                    run(&Shifted { inner: h, t0 }, a.roll, a.roll_rate, len)
+                })
+            }
+        }
+    }
+
+    /// The replay note: what the model was fed, and how often it was restarted.
+    fn replay_note(&self, what: &str) -> String {
+        match self.restarts {
+            None => format!("{what} fed the engine's measured steer"),
+            Some((_, every)) => format!(
+                "{what} fed the engine's measured steer, restarted from the engine's roll, roll \
+                 rate, heading and position every {} s",
+                crate::stability::fmt_g(every as f64 * self.dt)
+            ),
+        }
+    }
+
     /// Replay of the engine's steer or the scene's rider on the model's own roll, whichever
     /// applies; `None` when the scene has neither (the model then needs its own steer law).
     fn replay_or_rider(&self, m: &dyn roll_model::RollModel, what: &str) -> Option<Driven> {
         let i = self.initial();
         if let Some(h) = self.history {
-            let note = format!("{what} fed the engine's measured steer");
-            return Some((DriveMode::Replay, note, self.on_history(m, h)));
+            let v = i.speed;
+            let tr = self.replayed(h, &|sig, roll0, rate0, len| {
+                Ok(roll_model::simulate(
+                    m,
+                    v,
+                    roll0,
+                    rate0,
+                    &SteerDriver::History(sig),
+                    self.dt,
+                    len,
+                ))
+            });
+            // roll_model::simulate cannot fail.
+            let tr = tr.unwrap_or_else(|_| self.on_history(m, h));
+            return Some((DriveMode::Replay, self.replay_note(what), tr));
         }
         let r = self
             .rider
@@ -501,12 +619,10 @@ fn run_whipple(
         }
         _ => {
             if let Some(h) = c.history {
-                let tr = w.prescribed_steer_response(v, [i.roll, i.roll_rate], h, dt, n)?;
-                return Ok((
-                    DriveMode::Replay,
-                    "roll row fed the engine's measured steer".into(),
-                    tr,
-                ));
+                let tr = c.replayed(h, &|sig, roll0, rate0, len| {
+                    Ok(w.prescribed_steer_response(v, [roll0, rate0], sig, dt, len)?)
+                })?;
+                return Ok((DriveMode::Replay, c.replay_note("roll row"), tr));
             }
             if let Some(d) = c.replay_or_rider(&WhippleRollRow(&w), "roll row") {
                 return Ok(d);
@@ -537,10 +653,17 @@ fn run_model(
     rider: Option<&Rider>,
     signal: Option<&TimeSignal>,
     engine_steer: Option<&SampledSteer>,
+    engine_states: &[EngineState],
 ) -> anyhow::Result<Driven> {
     let history = engine_steer
         .filter(|_| drive == DriveMode::Replay)
         .map(|s| s as &dyn SteerSignal);
+    let restarts = scene
+        .scene
+        .models
+        .replay_horizon
+        .filter(|_| history.is_some() && !engine_states.is_empty())
+        .map(|h| (engine_states, ((h / dt).round() as usize).max(1)));
     let prescribed = signal
         .filter(|_| matches!(scene.scene.steer, SteerSpec::Prescribed { .. }))
         .map(|s| SignalSteer(s.clone()));
@@ -549,6 +672,7 @@ fn run_model(
         dt,
         n,
         history,
+        restarts,
         rider,
         prescribed,
     };
@@ -689,6 +813,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             rider.as_ref(),
             signal.as_ref(),
             engine_steer.as_ref(),
+            engine.as_ref().map_or(&[][..], |e| &e.states[..]),
         ) {
             Ok((drive, note, trajectory)) => {
                 let metrics = engine

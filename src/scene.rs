@@ -311,6 +311,12 @@ pub struct ModelsSpec {
     /// Huang's eq 19 inertia reading (`as_printed` I_yy or `yaw` I_zz).
     #[serde(default)]
     pub huang_eq19: Eq19Inertia,
+    /// With `drive = "replay"`: restart each model from the engine's roll, roll rate, heading
+    /// and position every this many seconds, so the errors measure a prediction over that
+    /// horizon (default: none, one prediction over the whole run). An open-loop unstable
+    /// bicycle amplifies any mismatch by e^(s t) in replay; this bounds t.
+    #[serde(default)]
+    pub replay_horizon: Option<f64>,
 }
 
 fn default_models() -> Vec<String> {
@@ -325,6 +331,7 @@ impl Default for ModelsSpec {
             huang_inertia: InertiaReading::default(),
             huang_eq18: Eq18Reading::default(),
             huang_eq19: Eq19Inertia::default(),
+            replay_horizon: None,
         }
     }
 }
@@ -880,6 +887,18 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
             format!("{:?}", sc.models.run),
             "each model at most once",
         ));
+    }
+    if let Some(h) = sc.models.replay_horizon {
+        if !(h.is_finite() && h >= sc.dt) {
+            return Err(s.invalid(
+                "models.replay_horizon",
+                h,
+                format!(
+                    "a horizon in seconds of at least one step (dt = {} s)",
+                    sc.dt
+                ),
+            ));
+        }
     }
     if let SteerSpec::Controller(c) = &sc.steer {
         // The rider's filter is stepped with RK4 at dt: stable for w dt below about 2.8.

@@ -75,6 +75,105 @@ fn whipple_agrees_with_the_engine_where_it_should() {
     assert!(e < 0.03, "default scene whipple roll relative RMS {e}");
 }
 
+/// Replay, the engine's measured steer fed to each model, in the default scene. The huang
+/// bicycle with its steer prescribed is an inverted pendulum (roll pole about +3.1 1/s), so a
+/// single prediction over 10 s amplifies any mismatch by e^31: the one-shot replay error is
+/// astronomical for every model, Whipple included, and says nothing about the models.
+/// Restarted from the engine's state every second (models.replay_horizon = 1), Whipple
+/// predicts the engine's roll within 3 % relative RMS, and the error grows with the horizon
+/// at about the rate of the unstable pole.
+#[test]
+fn replay_in_the_default_scene_restarted_every_second() {
+    let base = scene::EMBEDDED[0].1.replace(
+        "drive = \"closed_loop\"",
+        "drive = \"replay\"\nreplay_horizon = HORIZON",
+    );
+    assert!(base.contains("replay_horizon"));
+    let at = |h: f64| roll_rel_rms(&base.replace("HORIZON", &h.to_string()), "whipple");
+    let (e05, e1, e2) = (at(0.5), at(1.0), at(2.0));
+    let one_shot = roll_rel_rms(&base.replace("HORIZON", "10.0"), "whipple");
+    eprintln!(
+        "whipple replay roll relative RMS: horizon 0.5 s {e05:.4}, 1 s {e1:.4}, 2 s {e2:.4}, \
+         10 s (one shot) {one_shot:.3e}"
+    );
+    assert!(e1 < 0.03, "1 s horizon: {e1}");
+    assert!(
+        e05 < e1 && e1 < e2 && e2 < one_shot,
+        "{e05} {e1} {e2} {one_shot}"
+    );
+    // Doubling the horizon multiplies the error by roughly e^(3.1 s^-1 * extra time); at
+    // least by e^(0.5 * 3.1 * 0.5) between 0.5 and 1 s.
+    assert!(e1 / e05 > (0.5_f64 * 3.1 * 0.5).exp(), "{e05} -> {e1}");
+}
+
+/// Restarting a model from its own one-shot trajectory at every `every`-th sample must give
+/// the one-shot trajectory back: the restart's time shift, heading and position bookkeeping
+/// are exact (RK4 is a one-step method, so the restarted steps are the same steps).
+#[test]
+fn stitched_restarts_reproduce_a_single_prediction() {
+    use bikecheck::analytic::whipple::WhippleModel;
+    use bikecheck::analytic::{SteerSample, SteerSignal};
+    use bikecheck::bicycle::presets;
+    use bikecheck::engine::EngineState;
+    struct Sine;
+    impl SteerSignal for Sine {
+        fn sample(&self, t: f64) -> SteerSample {
+            let w = 2.0;
+            SteerSample {
+                angle: 0.02 * (w * t).sin(),
+                rate: 0.02 * w * (w * t).cos(),
+                accel: -0.02 * w * w * (w * t).sin(),
+            }
+        }
+    }
+    let w = WhippleModel::from_bicycle(&presets::benchmark()).unwrap();
+    let (v, dt, n) = (4.0, 1e-3, 3001);
+    let one = w
+        .prescribed_steer_response(v, [0.01, 0.0], &Sine, dt, n)
+        .unwrap();
+    // The heading turns and the contact moves, so the placement of each restart matters.
+    assert!(one.yaw.iter().any(|y| y.abs() > 0.01));
+    let anchors: Vec<EngineState> = (0..n)
+        .map(|k| EngineState {
+            time: one.time[k],
+            roll: one.roll[k],
+            roll_rate: one.roll_rate[k],
+            yaw: one.yaw[k],
+            rear_contact: [one.x[k], one.y[k], 0.0],
+            ..Default::default()
+        })
+        .collect();
+    struct Shift(f64);
+    impl SteerSignal for Shift {
+        fn sample(&self, t: f64) -> SteerSample {
+            Sine.sample(self.0 + t)
+        }
+    }
+    let stitched = run::stitch_restarts(n, 250, dt, &anchors, &|t0, a, len| {
+        Ok(w.prescribed_steer_response(v, [a.roll, a.roll_rate], &Shift(t0), dt, len)?)
+    })
+    .unwrap();
+    assert_eq!(stitched.len(), n);
+    let worst = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    for (name, a, b) in [
+        ("time", &stitched.time, &one.time),
+        ("roll", &stitched.roll, &one.roll),
+        ("roll_rate", &stitched.roll_rate, &one.roll_rate),
+        ("yaw", &stitched.yaw, &one.yaw),
+        ("x", &stitched.x, &one.x),
+        ("y", &stitched.y, &one.y),
+        ("steer_torque", &stitched.steer_torque, &one.steer_torque),
+    ] {
+        let e = worst(a, b);
+        assert!(e < 1e-9, "{name}: {e}");
+    }
+}
+
 #[test]
 fn small_angle_models_error_grows_with_the_initial_lean() {
     let base = scene::EMBEDDED[0].1;
@@ -295,6 +394,16 @@ fn scene_rules_for_steps_models_and_the_log_interval() {
         .to_string();
     assert!(
         e.contains("models.run") && e.contains("at most once"),
+        "{e}"
+    );
+    let e = parse(&base.replace(
+        "drive = \"closed_loop\"",
+        "drive = \"replay\"\nreplay_horizon = 0.0001",
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("models.replay_horizon") && e.contains("s.toml:"),
         "{e}"
     );
 }

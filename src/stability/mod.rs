@@ -158,7 +158,7 @@ impl StudySettings {
 }
 
 /// Compact number formatting for messages.
-fn fmt_g(x: f64) -> String {
+pub fn fmt_g(x: f64) -> String {
     let s = format!("{x:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     s.to_string()
