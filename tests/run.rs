@@ -184,7 +184,10 @@ fn small_angle_models_error_grows_with_the_initial_lean() {
         )
         .replace("duration = 10.0", "duration = 5.0")
     };
-    for model in ["whipple", "astrom"] {
+    // Huang's eq 17 with the contact-line I_xx (`huang`) is the exception, measured and
+    // reported rather than asserted: its error is dominated by a lean-independent part (eq 17
+    // has no steer-rate term) and is 19.9 / 19.0 / 18.8 % at 2 / 10 / 20 deg over 10 s.
+    for model in ["whipple", "astrom", "huang_as_published"] {
         let errs: Vec<f64> = [2.0, 10.0, 20.0]
             .iter()
             .map(|d| roll_rel_rms(&lean(*d), model))
