@@ -54,24 +54,38 @@ fn a_run_is_recorded_with_every_entity_and_row() {
         let r = rows(&format!("/{}", s.path));
         assert_eq!((r.temporal, r.static_rows), (n, 1), "{}", s.path);
     }
-    // Every body of the engine and of each ghost moves once per sample.
+    // Every body of the engine moves once per sample; a ghost's two frames do, and its wheels
+    // ride on them (the models have no wheel angle) with one static transform each.
     for base in ["engine", "ghost/huang", "ghost/astrom"] {
+        let ghost = base != "engine";
         for body in ["rear_frame", "front_frame", "rear_wheel", "front_wheel"] {
+            let path = format!("/world/{base}/{body}");
+            if !ghost || body.ends_with("frame") {
+                assert_eq!(rows(&path).temporal, n, "{path}");
+            } else {
+                assert!(!rrd.entities.contains_key(&path), "{path} should not exist");
+            }
+        }
+        let (rear_wheel, front_wheel) = if ghost {
+            ("rear_frame/rear_wheel", "front_frame/front_wheel")
+        } else {
+            ("rear_wheel", "front_wheel")
+        };
+        // Shapes are static, logged once.
+        for shape in [
+            format!("{rear_wheel}/wheel"),
+            format!("{front_wheel}/wheel"),
+            "rear_frame/rider".into(),
+        ] {
             assert_eq!(
-                rows(&format!("/world/{base}/{body}")).temporal,
-                n,
-                "{base}/{body}"
+                rows(&format!("/world/{base}/{shape}")).static_rows,
+                1,
+                "{base}/{shape}"
             );
         }
-        // Shapes are static, logged once.
-        assert_eq!(
-            rows(&format!("/world/{base}/rear_wheel/wheel")).static_rows,
-            1
-        );
-        assert_eq!(
-            rows(&format!("/world/{base}/rear_frame/rider")).static_rows,
-            1
-        );
+        if ghost {
+            assert_eq!(rows(&format!("/world/{base}/{rear_wheel}")).static_rows, 1);
+        }
     }
     for p in [
         "/world/engine/mass_centre",

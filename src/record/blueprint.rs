@@ -14,7 +14,7 @@ use rerun::blueprint::{
 };
 use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
 use rerun::log::LogMsg;
-use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, StoreKind};
+use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, SeriesLines, StoreKind};
 
 /// Entity path of the 3D scene root.
 pub const WORLD: &str = "world";
@@ -22,6 +22,9 @@ pub const WORLD: &str = "world";
 pub const LOG: &str = "log";
 /// Entity path prefix of the documents (`doc/scene`, `doc/settings`, `doc/summary`).
 pub const DOC: &str = "doc";
+
+/// Width of every plot line, UI points.
+pub const SERIES_LINE_WIDTH: f32 = 1.5;
 
 /// Plot groups with a place of their own in the layout, in the order shown.
 const MAIN_GROUPS: [(&str, &str); 2] = [("roll", "Roll"), ("steer", "Steer")];
@@ -79,9 +82,13 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> (Blueprint, Option<Entity
             None => others.push(format!("/{}", s.path.trim_start_matches('/'))),
         }
     }
+    // The line width is the same for every series: one view default instead of a value per
+    // series in the recording.
+    let lines = || SeriesLines::new().with_widths([SERIES_LINE_WIDTH]);
     let plot_view = |g: &str| -> ContainerLike {
         TimeSeriesView::new(title(g))
             .with_origin(format!("plot/{g}"))
+            .with_defaults(&lines())
             .into()
     };
 
@@ -105,6 +112,7 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> (Blueprint, Option<Entity
             TimeSeriesView::new("Other")
                 .with_origin("/")
                 .with_contents(others)
+                .with_defaults(&lines())
                 .into(),
         );
     }
@@ -176,6 +184,32 @@ pub fn send(
     playback: Playback,
     camera: Option<&Camera>,
 ) -> Result<(), RecordError> {
+    let built = build(app_id, trace, playback, camera)?;
+    built.send(rec);
+    Ok(())
+}
+
+/// A layout built and ready to send ([`build`]).
+pub struct Built {
+    msgs: Vec<LogMsg>,
+    activation: rerun::external::re_log_types::BlueprintActivationCommand,
+}
+
+impl Built {
+    /// Sends the layout through `rec`, activation last.
+    pub fn send(self, rec: &RecordingStream) {
+        rec.send_blueprint(self.msgs, self.activation);
+    }
+}
+
+/// Builds the layout of [`send`] without sending it (building costs a few milliseconds, so a
+/// file recording builds it on a second thread while the data is logged).
+pub fn build(
+    app_id: rerun::ApplicationId,
+    trace: &RunTrace,
+    playback: Playback,
+    camera: Option<&Camera>,
+) -> Result<Built, RecordError> {
     let (blueprint, view3d) = layout(trace, playback);
     let (mem, storage) = RecordingStreamBuilder::new(app_id)
         .send_properties(false)
@@ -228,8 +262,7 @@ pub fn send(
                 .filter(|m| matches!(m, LogMsg::ArrowMsg(..))),
         );
     }
-    rec.send_blueprint(msgs, activation);
-    Ok(())
+    Ok(Built { msgs, activation })
 }
 
 #[cfg(test)]

@@ -399,8 +399,19 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
         Sink::File(path) => {
             check_output_path(path)?;
             let pending = PendingFile::create(path, builder)?;
-            send_blueprint(pending.stream()?)?;
-            summary.notes = log_run(pending.stream()?, trace, &plan)?;
+            let rec = pending.stream()?;
+            // The layout is built on a second thread while the data is logged (the file's
+            // reader sees it whole either way; a live viewer gets it first, below).
+            let (layout, notes) = std::thread::scope(|scope| {
+                let layout = scope
+                    .spawn(|| blueprint::build(app_id.clone(), trace, playback, camera.as_ref()));
+                let notes = log_run(rec, trace, &plan);
+                (layout.join(), notes)
+            });
+            summary.notes = notes?;
+            layout
+                .map_err(|_| RecordError::Rerun("building the view layout panicked".into()))??
+                .send(rec);
             summary.file_bytes = Some(pending.commit()?);
             summary.file = Some(path.clone());
         }
@@ -733,9 +744,9 @@ fn log_run(
     if !trace.engine_poses.is_empty() {
         let style = BikeStyle::engine();
         let base = format!("{}/engine", blueprint::WORLD);
-        log_bike_shapes(rec, &base, &shapes, &style)?;
+        log_bike_shapes(rec, &base, &shapes, &style, None)?;
         let poses = plan.pick(&trace.engine_poses);
-        notes.extend(log_bike_motion(rec, plan, &base, &poses, "engine")?);
+        notes.extend(log_bike_motion(rec, plan, &base, &poses, "engine", true)?);
         log_contacts(rec, plan, &base, &poses, &style)?;
         log_chase_camera(rec, plan, trace, &poses)?;
     }
@@ -767,9 +778,15 @@ fn log_run(
     for (name, ghost) in &trace.ghost_poses {
         let style = BikeStyle::ghost(name);
         let base = format!("{}/ghost/{}", blueprint::WORLD, path_part(name));
-        log_bike_shapes(rec, &base, &shapes, &style)?;
         let poses = plan.pick(ghost);
-        notes.extend(log_bike_motion(rec, plan, &base, &poses, name)?);
+        // The models have no wheel angle: a ghost's wheels are fixed to its frames (a static
+        // child transform each), which also halves the ghost's per-sample data.
+        let wheels = poses
+            .first()
+            .map(|p| GhostWheels::of(p))
+            .unwrap_or_default();
+        log_bike_shapes(rec, &base, &shapes, &style, Some(&wheels))?;
+        notes.extend(log_bike_motion(rec, plan, &base, &poses, name, false)?);
     }
     for series in &trace.plots {
         log_series(rec, plan, trace, series)?;
@@ -845,12 +862,56 @@ fn color(c: Rgba) -> Color {
     Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
 }
 
-/// The static child shapes of each body, logged once.
+/// Where a ghost's wheels sit on its frames: each wheel's pose relative to its frame (rear
+/// wheel on the rear frame, front wheel on the front frame), taken from one pose.
+#[derive(Debug, Clone, Copy, Default)]
+struct GhostWheels {
+    rear: Isometry3<f64>,
+    front: Isometry3<f64>,
+}
+
+impl GhostWheels {
+    fn of(p: &BicyclePose) -> Self {
+        let rel = |frame: &Isometry3<f64>, wheel: &Isometry3<f64>| {
+            let r = frame.inverse() * wheel;
+            let finite = r
+                .translation
+                .vector
+                .iter()
+                .chain(r.rotation.coords.iter())
+                .all(|c| c.is_finite());
+            if finite {
+                r
+            } else {
+                Isometry3::identity()
+            }
+        };
+        GhostWheels {
+            rear: rel(&p.rear_frame, &p.rear_wheel),
+            front: rel(&p.front_frame, &p.front_wheel),
+        }
+    }
+}
+
+/// A static rigid transform (parent from child).
+fn static_transform(m: &Isometry3<f64>) -> Transform3D {
+    let t = m.translation.vector;
+    let q = m.rotation.coords;
+    Transform3D::from_translation_rotation(
+        [t.x as f32, t.y as f32, t.z as f32],
+        rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32]),
+    )
+}
+
+/// The static child shapes of each body, logged once. With `ghost_wheels` the wheels are
+/// children of their frames (`rear_frame/rear_wheel`, `front_frame/front_wheel`) instead of
+/// bodies of their own.
 fn log_bike_shapes(
     rec: &RecordingStream,
     base: &str,
     s: &BikeShapes,
     style: &BikeStyle,
+    ghost_wheels: Option<&GhostWheels>,
 ) -> Result<(), RecordError> {
     let tube = s.tube_radius * style.thickness;
     let strips = |strips: &[Vec<[f32; 3]>], c: Rgba, r: f32| {
@@ -877,12 +938,24 @@ fn log_bike_shapes(
         format!("{base}/front_frame/fork"),
         &strips(&s.front_frame, style.frame, tube),
     )?;
+    let (rear_wheel, front_wheel) = match ghost_wheels {
+        Some(w) => {
+            let (rear, front) = (
+                format!("{base}/rear_frame/rear_wheel"),
+                format!("{base}/front_frame/front_wheel"),
+            );
+            rec.log_static(rear.as_str(), &static_transform(&w.rear))?;
+            rec.log_static(front.as_str(), &static_transform(&w.front))?;
+            (rear, front)
+        }
+        None => (format!("{base}/rear_wheel"), format!("{base}/front_wheel")),
+    };
     rec.log_static(
-        format!("{base}/rear_wheel/wheel"),
+        format!("{rear_wheel}/wheel"),
         &strips(&s.rear_wheel, style.wheel, tube * 1.3),
     )?;
     rec.log_static(
-        format!("{base}/front_wheel/wheel"),
+        format!("{front_wheel}/wheel"),
         &strips(&s.front_wheel, style.wheel, tube * 1.3),
     )?;
     if style.details {
@@ -908,6 +981,9 @@ fn log_bike_shapes(
     }
     Ok(())
 }
+
+/// Time between two points of a drawn contact track, s (see [`log_contacts`]).
+pub const TRACK_POINT_INTERVAL: f64 = 0.04;
 
 /// Entity of the chase camera the 3D view looks through.
 pub const CHASE_CAMERA: &str = "world/chase_camera";
@@ -964,14 +1040,16 @@ fn log_chase_camera(
     Ok(())
 }
 
-/// One `Transform3D` column per body. Non-finite poses are held at the last finite one (the
-/// viewer cannot draw them, and a blown-up run is exactly the one worth looking at).
+/// One `Transform3D` column per body (the two frames only, unless `wheels`). Non-finite poses
+/// are held at the last finite one (the viewer cannot draw them, and a blown-up run is exactly
+/// the one worth looking at).
 fn log_bike_motion(
     rec: &RecordingStream,
     plan: &Plan,
     base: &str,
     poses: &[BicyclePose],
     who: &str,
+    wheels: bool,
 ) -> Result<Option<String>, RecordError> {
     let bodies: [(&str, fn(&BicyclePose) -> Isometry3<f64>); 4] = [
         ("rear_frame", |p| p.rear_frame),
@@ -980,7 +1058,7 @@ fn log_bike_motion(
         ("front_wheel", |p| p.front_wheel),
     ];
     let mut worst = 0;
-    for (body, get) in bodies {
+    for (body, get) in bodies.into_iter().take(if wheels { 4 } else { 2 }) {
         let isos: Vec<Isometry3<f64>> = poses.iter().map(get).collect();
         let ok = |m: &Isometry3<f64>| {
             m.translation
@@ -1021,8 +1099,9 @@ fn log_bike_motion(
 /// A track that grows with time would cost O(n^2) points if each sample carried the whole
 /// path. Instead each track is two strips: `past`, re-sent every `k` samples with the path up
 /// to then, and `recent`, sent every sample with the at most `k` points since the last `past`
-/// update. Together they draw exactly the path so far for about n (n/k + k) / 2 points,
-/// smallest at k = sqrt(n): ~32 k points for a 1,001-sample run instead of ~500 k.
+/// update. Together they draw the path so far for about n (n/k + k) / 2 points, smallest at
+/// k = sqrt(n); with the path decimated to one point per [`TRACK_POINT_INTERVAL`] (every m-th
+/// sample), about (n/m)^1.5: ~4 k points for a 1,001-sample run at 10 ms instead of ~500 k.
 fn log_contacts(
     rec: &RecordingStream,
     plan: &Plan,
@@ -1034,7 +1113,19 @@ fn log_contacts(
     if n == 0 {
         return Ok(());
     }
-    let k = ((n as f64).sqrt().ceil() as usize).max(8);
+    // Track geometry keeps every m-th sample (one point per TRACK_POINT_INTERVAL): the
+    // contact moves a few centimetres per 10 ms sample, and chords of 0.04 s deviate from
+    // the path by millimetres at most on any curve a bicycle rides (L^2 / 8R: 5 mm for
+    // 28 cm chords at 7 m/s on a 2 m radius). The strips then cost m^1.5 times fewer points.
+    let interval = if plan.times.len() > 1 {
+        (plan.times[plan.times.len() - 1] - plan.times[0]) / (plan.times.len() - 1) as f64
+    } else {
+        TRACK_POINT_INTERVAL
+    };
+    let m = ((TRACK_POINT_INTERVAL / interval.max(1e-12)).round() as usize).clamp(1, 64);
+    // `past` is re-sent every k samples (a multiple of m): with n / m track points the
+    // total is about (n / m) (n / k + k / m) / 2 points, smallest near k = sqrt(n m).
+    let k = (((n * m) as f64).sqrt().ceil() as usize).max(8).div_ceil(m) * m;
     let finite = |p: &[f32; 3]| p.iter().all(|c| c.is_finite());
     for (name, shade, get) in [
         (
@@ -1084,8 +1175,17 @@ fn log_contacts(
         };
         rec.log_static(format!("{track}/past"), &style_of())?;
         rec.log_static(format!("{track}/recent"), &style_of())?;
+        // The decimated path from sample `from` (a multiple of m) to sample `to`, always
+        // ending exactly at `to`, where the contact point is drawn.
+        let path = |from: usize, to: usize| -> Vec<[f32; 3]> {
+            let mut v: Vec<[f32; 3]> = (from..=to).step_by(m).map(|j| pts[j]).collect();
+            if to % m != 0 {
+                v.push(pts[to]);
+            }
+            v
+        };
         // `recent`: from the last multiple of k up to each sample.
-        let recent: Vec<Vec<[f32; 3]>> = (0..n).map(|i| pts[(i / k) * k..=i].to_vec()).collect();
+        let recent: Vec<Vec<[f32; 3]>> = (0..n).map(|i| path((i / k) * k, i)).collect();
         plan.send(
             rec,
             format!("{track}/recent"),
@@ -1094,7 +1194,7 @@ fn log_contacts(
         // `past`: at every multiple of k, the whole path up to it.
         let at: Vec<usize> = (0..n).step_by(k).skip(1).collect();
         if !at.is_empty() {
-            let past: Vec<Vec<[f32; 3]>> = at.iter().map(|&i| pts[..=i].to_vec()).collect();
+            let past: Vec<Vec<[f32; 3]>> = at.iter().map(|&i| path(0, i)).collect();
             let times = at.iter().map(|&i| plan.times[i]);
             rec.send_columns(
                 format!("{track}/past"),
@@ -1213,8 +1313,7 @@ fn log_series(
                 source_colour(&s.source)[0],
                 source_colour(&s.source)[1],
                 source_colour(&s.source)[2],
-            )])
-            .with_widths([1.5]),
+            )]),
     )?;
     // NaN stays NaN: the viewer draws it as a gap, which is what "undefined" should look like.
     let values = plan.idx.iter().map(|&i| s.values[i]);
