@@ -4,6 +4,8 @@
 //! [`engine`]) -> time series ([`run`]) -> [`compare`] -> [`report`] and trace ([`trace`],
 //! recorded by [`record`]).
 #![warn(missing_docs)]
+// `!(x <= limit)` is deliberate throughout: unlike `x > limit` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analytic;
 pub mod bicycle;

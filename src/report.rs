@@ -331,7 +331,7 @@ pub fn to_csv(out: &RunOutput) -> anyhow::Result<Vec<u8>> {
         }
         w.write_record(&row)?;
     }
-    Ok(w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?)
+    w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))
 }
 
 /// The trace for the recorder, on the logged grid.

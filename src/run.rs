@@ -221,6 +221,7 @@ fn signal_of(scene: &LoadedScene) -> anyhow::Result<Option<TimeSignal>> {
 }
 
 /// Run the engine for `n` samples (n - 1 steps), driving the steer as the scene says.
+#[allow(clippy::too_many_arguments)]
 fn run_engine(
     scene: &LoadedScene,
     bicycle: &Bicycle,
@@ -359,6 +360,10 @@ impl roll_model::RollModel for WhippleRollRow<'_> {
     }
 }
 
+/// A model run fed a steer signal from its t = 0: (signal, roll0 rad, roll rate0 rad/s,
+/// samples) -> trajectory.
+type ReplayRun<'a> = dyn Fn(&dyn SteerSignal, f64, f64, usize) -> anyhow::Result<Trajectory> + 'a;
+
 /// A steer signal seen from `t0`: `sample(t)` is the inner signal at `t0 + t`.
 struct Shifted<'a> {
     inner: &'a dyn SteerSignal,
@@ -470,11 +475,7 @@ impl ModelContext<'_> {
     /// with a replay horizon, predictions restarted from the engine's state every horizon
     /// ([`stitch_restarts`]). `run(signal, roll0, roll_rate0, samples)` runs the model from
     /// t = 0 of `signal`.
-    fn replayed(
-        &self,
-        h: &dyn SteerSignal,
-        run: &dyn Fn(&dyn SteerSignal, f64, f64, usize) -> anyhow::Result<Trajectory>,
-    ) -> anyhow::Result<Trajectory> {
+    fn replayed(&self, h: &dyn SteerSignal, run: &ReplayRun<'_>) -> anyhow::Result<Trajectory> {
         let i = self.initial();
         match self.restarts {
             None => run(h, i.roll, i.roll_rate, self.n),

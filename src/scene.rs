@@ -381,6 +381,7 @@ impl Default for Tolerances {
 /// Output settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[derive(Default)]
 pub struct OutputsSpec {
     /// Interval between logged samples in the recording and the CSV, s (default: 0.01 s,
     /// or dt when dt is longer, see [`OutputsSpec::interval`]).
@@ -390,12 +391,6 @@ pub struct OutputsSpec {
 
 /// Default interval between logged samples, s.
 pub const DEFAULT_LOG_EVERY: f64 = 0.01;
-
-impl Default for OutputsSpec {
-    fn default() -> Self {
-        OutputsSpec { log_every: None }
-    }
-}
 
 impl OutputsSpec {
     /// The interval between logged samples for a step `dt`, s: the one given, or
@@ -563,7 +558,7 @@ pub fn locate_key(text: &str, dotted: &str) -> Option<usize> {
             return Some(i + 1);
         }
         // Inline table: `signal = { kind = "sine", amplitude = 0.05 }`.
-        if full.len() < want.len() && want.starts_with(&full) && rhs.contains(&format!("{last}")) {
+        if full.len() < want.len() && want.starts_with(&full) && rhs.contains(&last.to_string()) {
             fallback = fallback.or(Some(i + 1));
         }
         if full.last().map(String::as_str) == Some(*last) && tables.is_empty() {

@@ -781,10 +781,7 @@ fn log_run(
         let poses = plan.pick(ghost);
         // The models have no wheel angle: a ghost's wheels are fixed to its frames (a static
         // child transform each), which also halves the ghost's per-sample data.
-        let wheels = poses
-            .first()
-            .map(|p| GhostWheels::of(p))
-            .unwrap_or_default();
+        let wheels = poses.first().map(GhostWheels::of).unwrap_or_default();
         log_bike_shapes(rec, &base, &shapes, &style, Some(&wheels))?;
         notes.extend(log_bike_motion(rec, plan, &base, &poses, name, false)?);
     }
@@ -1051,7 +1048,8 @@ fn log_bike_motion(
     who: &str,
     wheels: bool,
 ) -> Result<Option<String>, RecordError> {
-    let bodies: [(&str, fn(&BicyclePose) -> Isometry3<f64>); 4] = [
+    type Body = (&'static str, fn(&BicyclePose) -> Isometry3<f64>);
+    let bodies: [Body; 4] = [
         ("rear_frame", |p| p.rear_frame),
         ("front_frame", |p| p.front_frame),
         ("rear_wheel", |p| p.rear_wheel),
@@ -1179,7 +1177,7 @@ fn log_contacts(
         // ending exactly at `to`, where the contact point is drawn.
         let path = |from: usize, to: usize| -> Vec<[f32; 3]> {
             let mut v: Vec<[f32; 3]> = (from..=to).step_by(m).map(|j| pts[j]).collect();
-            if to % m != 0 {
+            if !to.is_multiple_of(m) {
                 v.push(pts[to]);
             }
             v

@@ -245,7 +245,7 @@ fn difference_coordinates(c: &DMatrix<f64>, m: usize, order: usize, h: f64) -> D
         if i > j {
             0.0
         } else {
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
             sign * binom(j, i) / h.powi(j as i32)
         }
     };

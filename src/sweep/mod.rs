@@ -908,7 +908,7 @@ pub fn cmd_sweep(args: SweepArgs) -> anyhow::Result<i32> {
             );
         }
         _ => {
-            let written = output::finish(&[out.clone()], &out)?;
+            let written = output::finish(std::slice::from_ref(&out), &out)?;
             report_written(&written, &out, args.rrd.as_deref())?;
         }
     }

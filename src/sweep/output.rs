@@ -195,7 +195,7 @@ pub fn cases_csv(s: &Settings, cases: &[CaseRecord]) -> anyhow::Result<Vec<u8>> 
         w.write_record(&row)?;
     }
     w.flush()?;
-    Ok(w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?)
+    w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))
 }
 
 /// One model's part of `summary.json`.

@@ -590,12 +590,16 @@ fn heatmap_legend(
     Ok(())
 }
 
+/// One model's curve: its name, a value per grid point (`None` where undefined) and its
+/// boundary point.
+pub type ModelLine = (String, Vec<Option<f64>>, Option<BoundaryPoint>);
+
 /// Draw every model's metric along the single axis to `path` (log scale), with the tolerance
 /// as a dashed line, each model's boundary as a dotted vertical line, and a cross on the axis
 /// where the engine bicycle fell.
 pub fn lines(
     s: &Settings,
-    models: &[(String, Vec<Option<f64>>, Option<BoundaryPoint>)],
+    models: &[ModelLine],
     fell: &[bool],
     path: &Path,
 ) -> Result<(), PlotError> {
