@@ -98,28 +98,36 @@ impl StudySettings {
         };
         let pos = |x: f64| x.is_finite() && x > 0.0;
         if !pos(self.dt) || self.dt > 0.05 {
-            return bad("dt (s)", self.dt, "0 < dt <= 0.05");
+            return bad("dt (s, --dt)", self.dt, "0 < dt <= 0.05");
         }
         if self.substeps == 0 {
-            return bad("substeps", 0.0, "at least 1");
+            return bad("substeps (--substeps)", 0.0, "at least 1");
         }
         if !(self.kick.is_finite() && self.kick != 0.0 && self.kick.abs() <= 0.05) {
-            return bad("kick (rad/s)", self.kick, "0 < |kick| <= 0.05");
+            return bad("kick (rad/s, --kick)", self.kick, "0 < |kick| <= 0.05");
         }
         if !(self.skip.is_finite() && self.skip >= 0.0) {
-            return bad("skip (s)", self.skip, "skip >= 0");
+            return bad("skip (s, --skip)", self.skip, "skip >= 0");
         }
         if !pos(self.window) {
-            return bad("window (s)", self.window, "a positive window");
+            return bad("window (s, --window)", self.window, "a positive window");
         }
         if !pos(self.sample) || self.sample < self.dt * 0.5 {
-            return bad("sample period (s)", self.sample, "at least dt / 2");
+            return bad(
+                "sample period (s, --sample)",
+                self.sample,
+                &format!("at least dt / 2 = {} s", fmt_g(self.dt / 2.0)),
+            );
         }
         if self.order == 0 || self.order > 20 {
-            return bad("order", self.order as f64, "1 ..= 20");
+            return bad("order (--order)", self.order as f64, "1 ..= 20");
         }
         if !pos(self.amplitude_limit) {
-            return bad("amplitude limit (rad)", self.amplitude_limit, "positive");
+            return bad(
+                "amplitude limit (rad, --amplitude-limit)",
+                self.amplitude_limit,
+                "positive",
+            );
         }
         if !pos(self.root_tolerance) {
             return bad("root tolerance (m/s)", self.root_tolerance, "positive");
