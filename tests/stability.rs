@@ -242,3 +242,41 @@ fn the_study_recording_decodes_with_the_locus_series() {
     assert!(rows.contains_key("/root_locus") && rows.contains_key("/table"));
     assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
 }
+
+/// The step-tied contact converges to the Whipple model's rigid rolling contact: the weave
+/// eigenvalue's error at 5 m/s about halves when dt halves (first order, to zero). rapier's
+/// own 60 Hz contact does not (its dt study extrapolates the capsize speed 0.06 % high).
+#[test]
+fn step_tied_contact_errors_halve_with_the_step() {
+    use bikecheck::engine::ContactSoftness;
+    let b = presets::benchmark();
+    let model = WhippleModel::from_bicycle(&b).unwrap();
+    let error = |dt: f64| {
+        let st = StudySettings {
+            dt,
+            contact: ContactSoftness::STEP_TIED,
+            window: 4.0,
+            ..Default::default()
+        };
+        let run = identify_at(&b, &st, 5.0).expect("engine run");
+        let theory = classify(&model.eigenvalues(run.mean_speed)).weave.unwrap();
+        let engine = run.modes.weave.expect("weave pair");
+        (
+            (engine.re - theory.re).abs(),
+            (engine.im - theory.im).abs() / theory.im,
+        )
+    };
+    let (re1, im1) = error(5e-4);
+    let (re2, im2) = error(2.5e-4);
+    eprintln!(
+        "weave error at 0.5 ms: re {re1:.5} 1/s, im {im1:.5}; at 0.25 ms: re {re2:.5}, im {im2:.5}"
+    );
+    for (coarse, fine) in [(re1, re2), (im1, im2)] {
+        let ratio = coarse / fine;
+        assert!(
+            (1.6..2.5).contains(&ratio),
+            "error ratio {ratio} ({coarse} -> {fine})"
+        );
+    }
+    assert!(im2 < 1.5e-3, "{im2}");
+}
