@@ -238,6 +238,7 @@ fn run_engine(
         substeps: sc.engine.substeps,
         friction: sc.engine.friction,
         tyre_crown_radius: sc.engine.tyre_crown_radius,
+        contact: sc.engine.contact.softness(),
         drive: match sc.drive {
             DriveSpec::Free => engine::Drive::Free,
             DriveSpec::ConstantRearWheelSpeed => engine::Drive::ConstantRearWheelSpeed,

@@ -252,6 +252,32 @@ pub struct EngineSpec {
     /// Tyre crown radius, m (0 = knife edge).
     #[serde(default)]
     pub tyre_crown_radius: f64,
+    /// Tyre-ground contact compliance: `rapier` (rapier's default soft contact, 60 Hz) or
+    /// `step_tied` (stiffness tied to the step, rigid as dt -> 0; see
+    /// [`crate::engine::ContactSoftness`]).
+    #[serde(default)]
+    pub contact: ContactSpec,
+}
+
+/// `engine.contact` in a scene file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactSpec {
+    /// rapier's default soft contact.
+    #[default]
+    Rapier,
+    /// [`crate::engine::ContactSoftness::STEP_TIED`].
+    StepTied,
+}
+
+impl ContactSpec {
+    /// The engine setting.
+    pub fn softness(self) -> crate::engine::ContactSoftness {
+        match self {
+            ContactSpec::Rapier => crate::engine::ContactSoftness::RapierDefault,
+            ContactSpec::StepTied => crate::engine::ContactSoftness::STEP_TIED,
+        }
+    }
 }
 
 fn default_substeps() -> usize {
@@ -267,6 +293,7 @@ impl Default for EngineSpec {
             substeps: 4,
             friction: 1.0,
             tyre_crown_radius: 0.0,
+            contact: ContactSpec::default(),
         }
     }
 }

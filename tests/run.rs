@@ -399,6 +399,22 @@ fn scene_rules_for_steps_models_and_the_log_interval() {
         e.contains("models.run") && e.contains("at most once"),
         "{e}"
     );
+    // The engine's contact compliance is a scene choice, rapier's by default.
+    use bikecheck::engine::ContactSoftness;
+    let s = parse(base).unwrap();
+    assert_eq!(
+        s.scene.engine.contact.softness(),
+        ContactSoftness::RapierDefault
+    );
+    let s = parse(&format!("{base}\n[engine]\ncontact = \"step_tied\"\n")).unwrap();
+    assert_eq!(
+        s.scene.engine.contact.softness(),
+        ContactSoftness::STEP_TIED
+    );
+    let e = parse(&format!("{base}\n[engine]\ncontact = \"stiff\"\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("step_tied") && e.contains("s.toml"), "{e}");
     let e = parse(&base.replace(
         "drive = \"closed_loop\"",
         "drive = \"replay\"\nreplay_horizon = 0.0001",
