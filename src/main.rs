@@ -99,6 +99,14 @@ struct RunArgs {
     /// Override the scene's time step, s.
     #[arg(long, value_name = "S")]
     dt: Option<f64>,
+    /// Override how the models are driven: `replay` (fed the engine's measured steer) or
+    /// `closed_loop` (the scene's steer law on each model's own state).
+    #[arg(long, value_enum)]
+    drive: Option<bikecheck::scene::DriveMode>,
+    /// With replay: restart each model from the engine's state every S seconds (a prediction
+    /// over that horizon; an open-loop unstable bicycle amplifies any mismatch by e^(s t)).
+    #[arg(long, value_name = "S")]
+    replay_horizon: Option<f64>,
     /// Run the analytic models only (no engine), each in closed loop.
     #[arg(long)]
     analytic_only: bool,
@@ -169,7 +177,20 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         .scene
         .clone()
         .unwrap_or_else(|| scene::EMBEDDED[0].0.to_string());
-    let loaded = LoadedScene::load(&spec)?;
+    let mut loaded = LoadedScene::load(&spec)?;
+    if let Some(d) = args.drive {
+        loaded.scene.models.drive = d;
+    }
+    if let Some(h) = args.replay_horizon {
+        let dt = args.dt.unwrap_or(loaded.scene.dt);
+        if !(h.is_finite() && h >= dt) {
+            anyhow::bail!(
+                "--replay-horizon {h}: expected a horizon in seconds of at least one step \
+                 (dt = {dt} s)"
+            );
+        }
+        loaded.scene.models.replay_horizon = Some(h);
+    }
     let sink = if args.no_rrd {
         None
     } else if args.spawn {

@@ -299,8 +299,9 @@ impl Default for EngineSpec {
 }
 
 /// How an analytic model is driven in the comparison.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
 pub enum DriveMode {
     /// The model is fed the engine's measured steer (motor error does not count).
     #[default]

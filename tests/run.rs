@@ -450,3 +450,31 @@ fn a_closed_stdout_does_not_stop_the_recording() {
     assert!(first.starts_with("scene huang_balance"));
     assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
 }
+
+#[test]
+fn cli_drive_and_replay_horizon_override_the_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("run.json");
+    let out = bin()
+        .args(["run", "--no-rrd", "--duration", "2", "--drive", "replay"])
+        .args(["--replay-horizon", "0.5", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let w = &j["models"]["whipple"];
+    assert_eq!(w["drive"], "replay");
+    assert!(w["note"].as_str().unwrap().contains("every 0.5 s"), "{w}");
+    // A horizon below one step is refused before the run.
+    let out = bin()
+        .args(["run", "--no-rrd", "--replay-horizon", "1e-5"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--replay-horizon"));
+}
