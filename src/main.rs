@@ -183,10 +183,11 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     }
     if let Some(h) = args.replay_horizon {
         let dt = args.dt.unwrap_or(loaded.scene.dt);
-        if !(h.is_finite() && h >= dt) {
+        if !(h.is_finite() && h >= 2.0 * dt) {
             anyhow::bail!(
-                "--replay-horizon {h}: expected a horizon in seconds of at least one step \
-                 (dt = {dt} s)"
+                "--replay-horizon {h}: expected a horizon in seconds of at least two steps \
+                 (2 dt = {} s)",
+                2.0 * dt
             );
         }
         loaded.scene.models.replay_horizon = Some(h);

@@ -397,18 +397,18 @@ pub fn stitch_restarts(
     let mut start = 0;
     while start < n {
         let len = every.min(n - start);
-        let a = anchors
-            .get(start)
-            .or(anchors.last())
-            .ok_or_else(|| anyhow::anyhow!("no engine state to restart from"))?;
+        let a = anchors.get(start).ok_or_else(|| {
+            anyhow::anyhow!(
+                "no engine state at sample {start} to restart from ({} states)",
+                anchors.len()
+            )
+        })?;
         let t0 = start as f64 * dt;
         let seg = segment(t0, a, len)?;
-        if seg.len() < len {
-            anyhow::bail!(
-                "model segment at t = {t0} s ended after {} samples",
-                seg.len()
-            );
-        }
+        // A model run that stops early (a non-finite state) ends the trajectory there, as a
+        // single prediction would.
+        let full = len;
+        let len = len.min(seg.len());
         // Model frame: heading 0 along +x, y to the left; world: the engine's at t0.
         let (sin, cos) = a.yaw.sin_cos();
         let (x0, y0) = (a.rear_contact[0], a.rear_contact[1]);
@@ -427,6 +427,9 @@ pub fn stitch_restarts(
             );
         }
         torque.extend(seg.steer_torque.iter().take(len));
+        if len < full {
+            break;
+        }
         start += len;
     }
     if torque.len() == out.len() {
@@ -502,7 +505,11 @@ impl ModelContext<'_> {
 
     /// Replay of the engine's steer or the scene's rider on the model's own roll, whichever
     /// applies; `None` when the scene has neither (the model then needs its own steer law).
-    fn replay_or_rider(&self, m: &dyn roll_model::RollModel, what: &str) -> Option<Driven> {
+    fn replay_or_rider(
+        &self,
+        m: &dyn roll_model::RollModel,
+        what: &str,
+    ) -> Option<anyhow::Result<Driven>> {
         let i = self.initial();
         if let Some(h) = self.history {
             let v = i.speed;
@@ -517,20 +524,18 @@ impl ModelContext<'_> {
                     len,
                 ))
             });
-            // roll_model::simulate cannot fail.
-            let tr = tr.unwrap_or_else(|_| self.on_history(m, h));
-            return Some((DriveMode::Replay, self.replay_note(what), tr));
+            return Some(tr.map(|tr| (DriveMode::Replay, self.replay_note(what), tr)));
         }
         let r = self
             .rider
             .filter(|_| matches!(self.scene.scene.steer, SteerSpec::Controller(_)))?;
         let driver = SteerDriver::Rider(r, i.steer, i.steer_rate);
         let tr = roll_model::simulate(m, i.speed, i.roll, i.roll_rate, &driver, self.dt, self.n);
-        Some((
+        Some(Ok((
             DriveMode::ClosedLoop,
             format!("{what} with the scene's rider on its own roll"),
             tr,
-        ))
+        )))
     }
 
     /// The steer held at its initial value (for models without a steer law of their own).
@@ -552,7 +557,7 @@ fn run_huang(
     let p = HuangParameters::from_bicycle(bicycle, reading)?
         .with_eq19_inertia(c.scene.scene.models.huang_eq19);
     if let Some(d) = c.replay_or_rider(&p, "eq 17") {
-        return Ok(d);
+        return d;
     }
     if let Some(s) = &c.prescribed {
         return Ok((
@@ -579,7 +584,7 @@ fn run_huang(
 fn run_astrom(c: &ModelContext<'_>, bicycle: &Bicycle) -> anyhow::Result<Driven> {
     let p = AstromParameters::from_bicycle(bicycle)?;
     if let Some(d) = c.replay_or_rider(&p, "roll model") {
-        return Ok(d);
+        return d;
     }
     let i = c.initial();
     // Prescribed steps are integrated exactly in Astrom's own momentum form.
@@ -627,7 +632,7 @@ fn run_whipple(
                 return Ok((DriveMode::Replay, c.replay_note("roll row"), tr));
             }
             if let Some(d) = c.replay_or_rider(&WhippleRollRow(&w), "roll row") {
-                return Ok(d);
+                return d;
             }
             if let Some(s) = &c.prescribed {
                 let tr = w.prescribed_steer_response(v, [i.roll, i.roll_rate], s, dt, n)?;
@@ -665,7 +670,9 @@ fn run_model(
         .models
         .replay_horizon
         .filter(|_| history.is_some() && !engine_states.is_empty())
-        .map(|h| (engine_states, ((h / dt).round() as usize).max(1)));
+        .map(|h| (engine_states, ((h / dt).round() as usize).max(2)))
+        // A horizon as long as the run is a single prediction.
+        .filter(|(_, every)| *every < n);
     let prescribed = signal
         .filter(|_| matches!(scene.scene.steer, SteerSpec::Prescribed { .. }))
         .map(|s| SignalSteer(s.clone()));
@@ -803,6 +810,13 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     } else {
         sc.models.drive
     };
+    if sc.models.replay_horizon.is_some() && drive != DriveMode::Replay {
+        events.push(crate::trace::Event {
+            time: 0.0,
+            level: "warn",
+            text: "models.replay_horizon is ignored: the models run closed_loop".into(),
+        });
+    }
     let mut models = Vec::new();
     for name in &sc.models.run {
         match run_model(

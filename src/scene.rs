@@ -912,13 +912,15 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
         ));
     }
     if let Some(h) = sc.models.replay_horizon {
-        if !(h.is_finite() && h >= sc.dt) {
+        // One step would restart every sample from the engine itself: errors zero by
+        // construction.
+        if !(h.is_finite() && h >= 2.0 * sc.dt) {
             return Err(s.invalid(
                 "models.replay_horizon",
                 h,
                 format!(
-                    "a horizon in seconds of at least one step (dt = {} s)",
-                    sc.dt
+                    "a horizon in seconds of at least two steps (2 dt = {} s)",
+                    2.0 * sc.dt
                 ),
             ));
         }

@@ -174,6 +174,33 @@ fn stitched_restarts_reproduce_a_single_prediction() {
     }
 }
 
+/// A restarted model run that stops early (a non-finite state) ends the stitched trajectory
+/// there, as a single prediction would; too few engine states is an error, not a guess.
+#[test]
+fn stitched_restarts_stop_where_a_segment_stops() {
+    use bikecheck::analytic::Trajectory;
+    use bikecheck::engine::EngineState;
+    let anchors = vec![EngineState::default(); 100];
+    // A model whose segment starting at `stop` s runs only 3 samples.
+    let segments = |stop: f64| {
+        move |t0: f64, _: &EngineState, len: usize| -> anyhow::Result<Trajectory> {
+            let len = if (t0 - stop).abs() < 1e-9 { 3 } else { len };
+            let mut tr = Trajectory::with_capacity(len);
+            for k in 0..len {
+                tr.push(k as f64 * 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            }
+            Ok(tr)
+        }
+    };
+    let tr = run::stitch_restarts(100, 25, 0.01, &anchors, &segments(0.5)).unwrap();
+    assert_eq!(tr.len(), 50 + 3);
+    assert!((tr.time[52] - 0.52).abs() < 1e-12, "{}", tr.time[52]);
+    let whole = run::stitch_restarts(100, 25, 0.01, &anchors, &segments(-1.0)).unwrap();
+    assert_eq!(whole.len(), 100);
+    let e = run::stitch_restarts(100, 25, 0.01, &anchors[..60], &segments(-1.0)).unwrap_err();
+    assert!(e.to_string().contains("sample 75"), "{e}");
+}
+
 #[test]
 fn small_angle_models_error_grows_with_the_initial_lean() {
     let base = scene::EMBEDDED[0].1;
@@ -417,7 +444,7 @@ fn scene_rules_for_steps_models_and_the_log_interval() {
     assert!(e.contains("step_tied") && e.contains("s.toml"), "{e}");
     let e = parse(&base.replace(
         "drive = \"closed_loop\"",
-        "drive = \"replay\"\nreplay_horizon = 0.0001",
+        "drive = \"replay\"\nreplay_horizon = 0.001",
     ))
     .unwrap_err()
     .to_string();

@@ -1097,9 +1097,10 @@ fn log_bike_motion(
 /// A track that grows with time would cost O(n^2) points if each sample carried the whole
 /// path. Instead each track is two strips: `past`, re-sent every `k` samples with the path up
 /// to then, and `recent`, sent every sample with the at most `k` points since the last `past`
-/// update. Together they draw the path so far for about n (n/k + k) / 2 points, smallest at
-/// k = sqrt(n); with the path decimated to one point per [`TRACK_POINT_INTERVAL`] (every m-th
-/// sample), about (n/m)^1.5: ~4 k points for a 1,001-sample run at 10 ms instead of ~500 k.
+/// update. With the path decimated to one point per [`TRACK_POINT_INTERVAL`] (every m-th
+/// sample), together they draw the path so far for about (n / 2m) (k + n / k) points,
+/// smallest at k = sqrt(n): n^1.5 / m, ~9 k points for a 1,001-sample run at 10 ms instead of
+/// ~500 k for the whole path at every sample.
 fn log_contacts(
     rec: &RecordingStream,
     plan: &Plan,
@@ -1114,16 +1115,15 @@ fn log_contacts(
     // Track geometry keeps every m-th sample (one point per TRACK_POINT_INTERVAL): the
     // contact moves a few centimetres per 10 ms sample, and chords of 0.04 s deviate from
     // the path by millimetres at most on any curve a bicycle rides (L^2 / 8R: 5 mm for
-    // 28 cm chords at 7 m/s on a 2 m radius). The strips then cost m^1.5 times fewer points.
+    // 28 cm chords at 7 m/s on a 2 m radius). The strips then cost m times fewer points.
     let interval = if plan.times.len() > 1 {
         (plan.times[plan.times.len() - 1] - plan.times[0]) / (plan.times.len() - 1) as f64
     } else {
         TRACK_POINT_INTERVAL
     };
     let m = ((TRACK_POINT_INTERVAL / interval.max(1e-12)).round() as usize).clamp(1, 64);
-    // `past` is re-sent every k samples (a multiple of m): with n / m track points the
-    // total is about (n / m) (n / k + k / m) / 2 points, smallest near k = sqrt(n m).
-    let k = (((n * m) as f64).sqrt().ceil() as usize).max(8).div_ceil(m) * m;
+    // `past` is re-sent every k samples, k near sqrt(n) and a multiple of m (see above).
+    let k = ((n as f64).sqrt().ceil() as usize).max(8).div_ceil(m) * m;
     let finite = |p: &[f32; 3]| p.iter().all(|c| c.is_finite());
     for (name, shade, get) in [
         (

@@ -20,8 +20,7 @@ use std::time::Instant;
 #[derive(clap::Args, Debug, Clone)]
 pub struct StabilityArgs {
     /// Preset name (benchmark, huang, tms), a BicycleParameters *Benchmark.txt file, or
-    /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides (e.g. `scene:tms`:
-    /// the two-mass skate with the small wheels the engine needs).
+    /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides (e.g. `scene:tms`).
     #[arg(long, default_value = "benchmark")]
     pub bicycle: String,
     /// Initial speeds START:STOP:STEP in m/s (inclusive).
@@ -142,6 +141,19 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
         ..Default::default()
     };
     st.validate()?;
+    if args.dt_study {
+        // The study's coarsest step must be valid too: say so now, not after the main sweep.
+        let coarsest = DT_STUDY_FACTORS.iter().fold(1.0_f64, |a, f| a.max(*f)) * st.dt;
+        StudySettings { dt: coarsest, ..st }
+            .validate()
+            .with_context(|| {
+                format!(
+                    "--dt-study also runs at {} dt = {} s",
+                    super::fmt_g(coarsest / st.dt),
+                    super::fmt_g(coarsest)
+                )
+            })?;
+    }
     if args.dt_study && !(args.reference_speed.is_finite() && args.reference_speed > 0.0) {
         bail!(
             "--reference-speed {}: expected a positive speed in m/s",
@@ -188,8 +200,9 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
         let err = anyhow::Error::new(e);
         if unsupported {
             err.context(format!(
-                "the engine cannot simulate bicycle '{}' (for the two-mass skate use \
-                 --bicycle scene:tms: small wheels and inertias, applied to the theory too)",
+                "the engine cannot simulate bicycle '{}': it needs wheels with a radius, mass \
+                 and inertia (set them in a scene's [bicycle.overrides] and pass --bicycle \
+                 scene:FILE.toml; the theory then uses them too)",
                 args.bicycle
             ))
         } else {
