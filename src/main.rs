@@ -183,13 +183,8 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     }
     if let Some(h) = args.replay_horizon {
         let dt = args.dt.unwrap_or(loaded.scene.dt);
-        if !(h.is_finite() && h >= 2.0 * dt) {
-            anyhow::bail!(
-                "--replay-horizon {h}: expected a horizon in seconds of at least two steps \
-                 (2 dt = {} s)",
-                2.0 * dt
-            );
-        }
+        scene::check_replay_horizon(h, dt)
+            .map_err(|allowed| anyhow::anyhow!("--replay-horizon {h}: expected {allowed}"))?;
         loaded.scene.models.replay_horizon = Some(h);
     }
     let sink = if args.no_rrd {

@@ -259,14 +259,16 @@ pub struct EngineSpec {
     pub contact: ContactSpec,
 }
 
-/// `engine.contact` in a scene file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// The engine's contact compliance as a user chooses it: `engine.contact` in a scene file
+/// (`rapier`, `step_tied`) and `--contact` on the command line (`rapier`, `step-tied`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
+#[value(rename_all = "kebab-case")]
 pub enum ContactSpec {
     /// rapier's default soft contact.
     #[default]
     Rapier,
-    /// [`crate::engine::ContactSoftness::STEP_TIED`].
+    /// A stiffness tied to the step, rigid as dt -> 0 (`ContactSoftness::STEP_TIED`).
     StepTied,
 }
 
@@ -745,6 +747,19 @@ fn check_signal(s: &LoadedScene, key: &str, sig: &Signal) -> Result<(), SceneErr
     }
 }
 
+/// The rule for a replay horizon `h` (s) at step `dt` (s); on failure, what is allowed.
+/// One step would restart every sample from the engine itself: errors zero by construction.
+pub fn check_replay_horizon(h: f64, dt: f64) -> Result<(), String> {
+    if h.is_finite() && h >= 2.0 * dt {
+        Ok(())
+    } else {
+        Err(format!(
+            "a horizon in seconds of at least two steps (2 dt = {} s)",
+            2.0 * dt
+        ))
+    }
+}
+
 fn validate(s: &LoadedScene) -> Result<(), SceneError> {
     let sc = &s.scene;
     let positive = |key: &str, v: f64, what: &str| -> Result<(), SceneError> {
@@ -912,18 +927,8 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
         ));
     }
     if let Some(h) = sc.models.replay_horizon {
-        // One step would restart every sample from the engine itself: errors zero by
-        // construction.
-        if !(h.is_finite() && h >= 2.0 * sc.dt) {
-            return Err(s.invalid(
-                "models.replay_horizon",
-                h,
-                format!(
-                    "a horizon in seconds of at least two steps (2 dt = {} s)",
-                    2.0 * sc.dt
-                ),
-            ));
-        }
+        check_replay_horizon(h, sc.dt)
+            .map_err(|allowed| s.invalid("models.replay_horizon", h, allowed))?;
     }
     if let SteerSpec::Controller(c) = &sc.steer {
         // The rider's filter is stepped with RK4 at dt: stable for w dt below about 2.8.

@@ -9,8 +9,8 @@ use super::{
 };
 use crate::analytic::whipple::{Complex, EigenReport, WhippleModel};
 use crate::bicycle::Bicycle;
-use crate::engine::ContactSoftness;
 use crate::plot::{self, EigenMarker, MarkerSet};
+use crate::scene::ContactSpec;
 use anyhow::{bail, Context, Result};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -38,7 +38,7 @@ pub struct StabilityArgs {
     /// converges to the theory's rigid rolling contact as dt -> 0) or `rapier` (rapier's
     /// default 60 Hz soft contact, which stays compliant as dt -> 0).
     #[arg(long, value_enum, default_value = "step-tied")]
-    pub contact: ContactArg,
+    pub contact: ContactSpec,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -73,25 +73,6 @@ pub struct StabilityArgs {
     /// Recurrence order per channel (2 gives the four eigenvalues).
     #[arg(long, default_value_t = StudySettings::default().order)]
     pub order: usize,
-}
-
-/// `--contact`: the engine's tyre-ground contact compliance.
-#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ContactArg {
-    /// Stiffness tied to the step ([`ContactSoftness::STEP_TIED`]).
-    StepTied,
-    /// rapier's default soft contact ([`ContactSoftness::RapierDefault`]).
-    Rapier,
-}
-
-impl ContactArg {
-    /// The engine setting.
-    pub fn softness(self) -> ContactSoftness {
-        match self {
-            ContactArg::StepTied => ContactSoftness::STEP_TIED,
-            ContactArg::Rapier => ContactSoftness::RapierDefault,
-        }
-    }
 }
 
 /// Parse `START:STOP:STEP` (m/s, inclusive, STEP > 0, START > 0).
