@@ -527,3 +527,10 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         summary: summary_table(out),
     }
 }
+
+/// Compact number formatting for messages: at most 6 decimals, trailing zeros dropped.
+pub fn fmt_g(x: f64) -> String {
+    let s = format!("{x:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}

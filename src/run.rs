@@ -498,7 +498,7 @@ impl ModelContext<'_> {
             Some((_, every)) => format!(
                 "{what} fed the engine's measured steer, restarted from the engine's roll, roll \
                  rate, heading and position every {} s",
-                crate::stability::fmt_g(every as f64 * self.dt)
+                crate::report::fmt_g(every as f64 * self.dt)
             ),
         }
     }

@@ -165,12 +165,7 @@ impl StudySettings {
     }
 }
 
-/// Compact number formatting for messages.
-pub fn fmt_g(x: f64) -> String {
-    let s = format!("{x:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
-}
+pub use crate::report::fmt_g;
 
 /// What can go wrong in a study.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
