@@ -12,6 +12,7 @@ pub mod bicycle;
 pub mod cli_io;
 pub mod compare;
 pub mod control;
+pub mod drive;
 pub mod engine;
 pub mod plot;
 pub mod range;

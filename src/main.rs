@@ -107,6 +107,12 @@ struct RunArgs {
     /// over that horizon; an open-loop unstable bicycle amplifies any mismatch by e^(s t)).
     #[arg(long, value_name = "S")]
     replay_horizon: Option<f64>,
+    /// What the model errors are measured against: `engine` (default: model error plus the
+    /// engine's own error) or `whipple_nonlinear` (the exact nonlinear model: the small-angle
+    /// approximation's error alone). Overrides the scene's `[models] reference`. The engine's
+    /// own error against whipple_nonlinear is printed first either way.
+    #[arg(long, value_enum)]
+    reference: Option<bikecheck::scene::Reference>,
     /// Run the analytic models only (no engine), each in closed loop.
     #[arg(long)]
     analytic_only: bool,
@@ -152,6 +158,9 @@ fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
             },
             "astrom": bikecheck::analytic::astrom::AstromParameters::from_bicycle(&b).ok(),
             "whipple": bikecheck::analytic::whipple::WhippleModel::from_bicycle(&b).ok(),
+            "whipple_nonlinear": bikecheck::analytic::whipple_nonlinear::NonlinearWhipple::from_bicycle(&b)
+                .ok()
+                .map(|m| serde_json::json!({ "lengths": m.lengths, "masses": m.masses })),
         });
         bikecheck::outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -180,6 +189,22 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     let mut loaded = LoadedScene::load(&spec)?;
     if let Some(d) = args.drive {
         loaded.scene.models.drive = d;
+    }
+    if let Some(r) = args.reference {
+        if r == bikecheck::scene::Reference::WhippleNonlinear
+            && !loaded
+                .scene
+                .models
+                .run
+                .iter()
+                .any(|m| m == "whipple_nonlinear")
+        {
+            anyhow::bail!(
+                "--reference whipple_nonlinear: {} does not run whipple_nonlinear (add it to [models] run)",
+                loaded.origin
+            );
+        }
+        loaded.scene.models.reference = r;
     }
     if let Some(h) = args.replay_horizon {
         let dt = args.dt.unwrap_or(loaded.scene.dt);

@@ -71,18 +71,9 @@ fn num(v: f64) -> Value {
 
 /// The JSON summary (shape documented in the README).
 pub fn to_json(out: &RunOutput) -> Value {
-    let engine = engine_figures(out).map_or(Value::Null, |f| {
-        json!({
-            "max_slip": num(f.max_slip),
-            "energy_drift": num(f.energy_drift),
-            "steer_tracking_rms": opt(f.steer_tracking_rms),
-            "fell_at": opt(f.fell_at),
-        })
-    });
-    let mut models = serde_json::Map::new();
-    for m in &out.models {
+    let states_json = |m: &std::collections::BTreeMap<String, compare::StateMetrics>| {
         let mut states = serde_json::Map::new();
-        for (name, s) in &m.metrics {
+        for (name, s) in m {
             states.insert(
                 name.clone(),
                 json!({
@@ -93,10 +84,45 @@ pub fn to_json(out: &RunOutput) -> Value {
                 }),
             );
         }
-        models.insert(
-            m.name.clone(),
-            json!({ "drive": m.drive.name(), "note": m.note, "states": states }),
-        );
+        Value::Object(states)
+    };
+    let (reference_error, reference_note) = match &out.engine_reference {
+        Ok(r) => (
+            json!({
+                "model": r.model,
+                "states": states_json(&r.states),
+                "valid_until": opt(r.valid_until),
+                "contact_lost": r.contact_lost,
+            }),
+            Value::Null,
+        ),
+        Err(why) => (Value::Null, json!(why)),
+    };
+    let engine = engine_figures(out).map_or(Value::Null, |f| {
+        json!({
+            "max_slip": num(f.max_slip),
+            "energy_drift": num(f.energy_drift),
+            "steer_tracking_rms": opt(f.steer_tracking_rms),
+            "fell_at": opt(f.fell_at),
+            "reference_error": reference_error,
+            "reference_error_note": reference_note,
+        })
+    });
+    let mut models = serde_json::Map::new();
+    for m in &out.models {
+        let mut entry =
+            json!({ "drive": m.drive.name(), "note": m.note, "states": states_json(&m.metrics) });
+        if let Some(r) = &m.nonlinear {
+            entry["stopped"] = r.stop.as_ref().map_or(
+                Value::Null,
+                |s| json!({ "time": s.time, "reason": s.reason }),
+            );
+            entry["evaluations"] = json!(r.evaluations);
+            entry["contact_lost"] = r
+                .contact_lost(out.scene.scene.engine.friction)
+                .map_or(Value::Null, |(t, why)| json!({ "time": t, "reason": why }));
+        }
+        models.insert(m.name.clone(), entry);
     }
     let residuals = out.residuals.as_ref().map_or(Value::Null, |r| {
         let one = |x: &compare::Residual| json!({ "relative_rms": num(x.relative_rms), "rms": num(x.rms), "term_rms": x.term_rms });
@@ -112,6 +138,7 @@ pub fn to_json(out: &RunOutput) -> Value {
         "bicycle": out.bicycle.name,
         "duration": out.duration,
         "dt": out.dt,
+        "reference": out.scene.scene.models.reference.name(),
         "engine": engine,
         "models": models,
         "residuals": residuals,
@@ -148,10 +175,56 @@ pub fn summary_table(out: &RunOutput) -> String {
     } else {
         s.push_str("engine: not run (--analytic-only)\n");
     }
-    s.push_str(&format!(
+    let row = |s: &mut String, name: &str, drive: &str, state: &str, x: &compare::StateMetrics| {
+        s.push_str(&format!(
+            "{:<20} {:<12} {:<10} {:>12.4e} {:>12.4e} {:>9.2}% {:>12}\n",
+            name,
+            drive,
+            state,
+            x.rms_error,
+            x.max_error,
+            100.0 * x.relative_rms,
+            x.divergence_time
+                .map_or("-".into(), |t| format!("{t:.3} s"))
+        ));
+    };
+    let header = format!(
         "{:<20} {:<12} {:<10} {:>12} {:>12} {:>10} {:>12}\n",
         "model", "drive", "state", "rms error", "max error", "rel rms", "diverges at"
+    );
+    let reference = out.scene.scene.models.reference;
+    match &out.engine_reference {
+        Ok(r) => {
+            s.push_str(&format!(
+                "the engine's own error, against {} (same drive){}:\n",
+                r.model,
+                match (r.valid_until, &r.contact_lost) {
+                    (Some(t), Some(why)) =>
+                        format!(", up to t = {t:.3} s where the model says the {why}"),
+                    _ => String::new(),
+                }
+            ));
+            s.push_str(&header);
+            let drive = out
+                .models
+                .iter()
+                .find(|m| m.name == r.model)
+                .map_or("-", |m| m.drive.name());
+            for (state, x) in &r.states {
+                row(&mut s, "engine", drive, state, x);
+            }
+        }
+        Err(why) => {
+            if out.engine.is_some() {
+                s.push_str(&format!("the engine's own error: not measured ({why})\n"));
+            }
+        }
+    }
+    s.push_str(&format!(
+        "Reading the ladder: huang / astrom / whipple against whipple_nonlinear is the small-angle (approximation) error; whipple_nonlinear against the engine is the engine's own error. Model errors below are against the {} (--reference engine|whipple_nonlinear).\n",
+        reference.name()
     ));
+    s.push_str(&header);
     for m in &out.models {
         if m.metrics.is_empty() {
             let t = &m.trajectory;
@@ -166,17 +239,7 @@ pub fn summary_table(out: &RunOutput) -> String {
             ));
         }
         for (state, x) in &m.metrics {
-            s.push_str(&format!(
-                "{:<20} {:<12} {:<10} {:>12.4e} {:>12.4e} {:>9.2}% {:>12}\n",
-                m.name,
-                m.drive.name(),
-                state,
-                x.rms_error,
-                x.max_error,
-                100.0 * x.relative_rms,
-                x.divergence_time
-                    .map_or("-".into(), |t| format!("{t:.3} s"))
-            ));
+            row(&mut s, &m.name, m.drive.name(), state, x);
         }
     }
     if let Some(r) = &out.residuals {
@@ -413,6 +476,63 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         engine_poses.truncate(time.len());
         mass_centre = idx.iter().map(|&k| e.states[k].mass_centre).collect();
     }
+    // The errors are drawn against the run's reference (the engine, or the nonlinear model).
+    let nonlinear = out
+        .models
+        .iter()
+        .find(|m| m.name == crate::analytic::whipple_nonlinear::NAME);
+    let reference = match out.scene.scene.models.reference {
+        crate::scene::Reference::Engine => out.engine.as_ref().map(|e| e.trajectory()),
+        crate::scene::Reference::WhippleNonlinear => nonlinear.map(|m| m.trajectory.clone()),
+    };
+    if let (Some(e), Some(nl), Ok(_)) = (&out.engine, nonlinear, &out.engine_reference) {
+        // The engine's own error: engine minus the exact model.
+        let t = &nl.trajectory;
+        let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        for (state, unit) in [
+            ("roll", "rad"),
+            ("roll_rate", "rad/s"),
+            ("steer", "rad"),
+            ("yaw", "rad"),
+        ] {
+            let vals = idx
+                .iter()
+                .map(|&k| {
+                    let s = &e.states[k];
+                    let (a, b) = match state {
+                        "roll" => (s.roll, get(&t.roll, k)),
+                        "roll_rate" => (s.roll_rate, get(&t.roll_rate, k)),
+                        "steer" => (s.steer, get(&t.steer, k)),
+                        _ => (s.yaw, get(&t.yaw, k)),
+                    };
+                    a - b
+                })
+                .collect();
+            add(format!("plot/error/engine/{state}"), "engine", unit, vals);
+        }
+    }
+    if let Some(r) = nonlinear.and_then(|m| m.nonlinear.as_ref()) {
+        let force =
+            |k: usize, f: &dyn Fn(&crate::analytic::whipple_nonlinear::NonlinearSample) -> f64| {
+                r.samples.get(k).map_or(f64::NAN, f)
+            };
+        add(
+            "plot/contact/normal_force/rear_whipple_nonlinear".into(),
+            "rear",
+            "N",
+            idx.iter()
+                .map(|&k| force(k, &|s| s.rear_force.normal))
+                .collect(),
+        );
+        add(
+            "plot/contact/normal_force/front_whipple_nonlinear".into(),
+            "front",
+            "N",
+            idx.iter()
+                .map(|&k| force(k, &|s| s.front_force.normal))
+                .collect(),
+        );
+    }
     let mut ghost_poses = Vec::new();
     for m in &out.models {
         let t = &m.trajectory;
@@ -443,16 +563,11 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
                 idx.iter().map(|&k| get(&t.steer_torque, k)).collect(),
             );
         }
-        if let Some(e) = &out.engine {
-            for (state, f) in [("roll", &t.roll), ("yaw", &t.yaw)] {
-                let vals = idx
-                    .iter()
-                    .map(|&k| {
-                        let s = &e.states[k];
-                        let r = if state == "roll" { s.roll } else { s.yaw };
-                        get(f, k) - r
-                    })
-                    .collect();
+        let against_itself = m.name == crate::analytic::whipple_nonlinear::NAME
+            && out.scene.scene.models.reference == crate::scene::Reference::WhippleNonlinear;
+        if let Some(r) = reference.as_ref().filter(|_| !against_itself) {
+            for (state, f, g) in [("roll", &t.roll, &r.roll), ("yaw", &t.yaw, &r.yaw)] {
+                let vals = idx.iter().map(|&k| get(f, k) - get(g, k)).collect();
                 add(
                     format!("plot/error/{}/{state}", m.name),
                     &m.name,

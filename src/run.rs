@@ -3,22 +3,20 @@
 //! comparison ([`crate::compare`]) -> report ([`crate::report`]) and trace
 //! ([`crate::trace`], recorded by `record`).
 
-use crate::analytic::astrom::{self, AstromParameters};
-use crate::analytic::huang::{self, HuangParameters, InertiaReading, ModelInitial, SteerLaw};
-use crate::analytic::roll_model::{self, SteerDriver};
+use crate::analytic::astrom::AstromParameters;
+use crate::analytic::huang::{self, HuangParameters, InertiaReading};
 use crate::analytic::whipple::WhippleModel;
-use crate::analytic::{SteerSample, SteerSignal, Trajectory};
-use crate::bicycle::geometry::BicyclePose;
+use crate::analytic::whipple_nonlinear::{self as nonlinear, NonlinearRun};
+use crate::analytic::Trajectory;
 use crate::bicycle::Bicycle;
 use crate::compare::{self, Residual, StateMetrics};
-use crate::control::{self, FilterState, PdGains, Rider};
-use crate::engine::{self, Engine, EngineSettings, EngineState, SteerInput};
-use crate::scene::{DriveMode, DriveSpec, LoadedScene, SteerSpec};
+use crate::control::{self, PdGains, Rider};
+use crate::drive::{self, SampledSteer};
+pub use crate::drive::{progress_bar, stitch_restarts, EngineRun, FALL_ROLL};
+use crate::engine::EngineState;
+use crate::scene::{DriveMode, LoadedScene, Reference, SteerSpec};
 use crate::signal::TimeSignal;
 use std::collections::BTreeMap;
-
-/// A roll beyond which the engine bicycle is said to have fallen and the run stops, rad.
-pub const FALL_ROLL: f64 = 1.0;
 
 /// Command-line overrides of the scene.
 #[derive(Debug, Clone, Copy, Default)]
@@ -33,23 +31,6 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
-/// The engine's run, every step.
-#[derive(Debug, Clone, Default)]
-pub struct EngineRun {
-    /// State after each step, the first at t = 0.
-    pub states: Vec<EngineState>,
-    /// Steer the scene asked for at each sample (NaN for free steer or torque), rad.
-    pub steer_command: Vec<f64>,
-    /// Body poses at each logged sample.
-    pub poses: Vec<BicyclePose>,
-    /// Times of `poses`, s.
-    pub pose_times: Vec<f64>,
-    /// Time the bicycle fell (|roll| > [`FALL_ROLL`]), s.
-    pub fell_at: Option<f64>,
-    /// Why the engine stopped early, if it failed.
-    pub error: Option<String>,
-}
-
 /// One analytic model's run and its comparison with the engine.
 #[derive(Debug, Clone)]
 pub struct ModelRun {
@@ -61,8 +42,25 @@ pub struct ModelRun {
     pub note: String,
     /// Its time series.
     pub trajectory: Trajectory,
-    /// Metrics per state against the engine (empty without an engine).
+    /// Metrics per state against the reference (`models.reference`: the engine, or the
+    /// nonlinear Whipple model); empty without one.
     pub metrics: BTreeMap<String, StateMetrics>,
+    /// The nonlinear Whipple model's full samples and how its run ended (that model only).
+    pub nonlinear: Option<NonlinearRun>,
+}
+
+/// The engine's own error, measured against the exact nonlinear Whipple model.
+#[derive(Debug, Clone)]
+pub struct EngineReference {
+    /// The reference model (`whipple_nonlinear`).
+    pub model: &'static str,
+    /// Metrics per state: the engine against the model (relative to the model's RMS).
+    pub states: BTreeMap<String, StateMetrics>,
+    /// Time a real wheel would lift or slip according to the model's contact forces (the
+    /// metrics stop there), s; `None`: never in this run.
+    pub valid_until: Option<f64>,
+    /// Which wheel, and why.
+    pub contact_lost: Option<String>,
 }
 
 /// The residual audit of Huang's equations along the engine trajectory.
@@ -94,6 +92,8 @@ pub struct RunOutput {
     pub engine: Option<EngineRun>,
     /// Each model's run.
     pub models: Vec<ModelRun>,
+    /// The engine's own error against the nonlinear Whipple model, or why it is not measured.
+    pub engine_reference: Result<EngineReference, String>,
     /// Residual audit (needs the engine).
     pub residuals: Option<ResidualAudit>,
     /// The rider's gains, when the scene has a rider.
@@ -102,74 +102,6 @@ pub struct RunOutput {
     pub reductions: String,
     /// Events in time order.
     pub events: Vec<crate::trace::Event>,
-}
-
-/// A steer history sampled every `dt`, interpolated by cubic Hermite segments through the
-/// sampled angles and rates (so angle, rate and acceleration are consistent).
-pub struct SampledSteer {
-    dt: f64,
-    angle: Vec<f64>,
-    rate: Vec<f64>,
-}
-
-impl SampledSteer {
-    /// From samples at `k dt`.
-    pub fn new(dt: f64, angle: Vec<f64>, rate: Vec<f64>) -> Self {
-        SampledSteer { dt, angle, rate }
-    }
-}
-
-impl SteerSignal for SampledSteer {
-    fn sample(&self, t: f64) -> SteerSample {
-        let n = self.angle.len();
-        if n == 0 {
-            return SteerSample::default();
-        }
-        let u = (t / self.dt).max(0.0);
-        let k = (u.floor() as usize).min(n.saturating_sub(2));
-        if n == 1 {
-            return SteerSample {
-                angle: self.angle[0],
-                rate: self.rate[0],
-                accel: 0.0,
-            };
-        }
-        let s = (u - k as f64).clamp(0.0, 1.0);
-        let h = self.dt;
-        let (p0, p1, m0, m1) = (
-            self.angle[k],
-            self.angle[k + 1],
-            self.rate[k] * h,
-            self.rate[k + 1] * h,
-        );
-        let (s2, s3) = (s * s, s * s * s);
-        let angle = (2.0 * s3 - 3.0 * s2 + 1.0) * p0
-            + (s3 - 2.0 * s2 + s) * m0
-            + (-2.0 * s3 + 3.0 * s2) * p1
-            + (s3 - s2) * m1;
-        let d1 = (6.0 * s2 - 6.0 * s) * p0
-            + (3.0 * s2 - 4.0 * s + 1.0) * m0
-            + (-6.0 * s2 + 6.0 * s) * p1
-            + (3.0 * s2 - 2.0 * s) * m1;
-        let d2 = (12.0 * s - 6.0) * p0
-            + (6.0 * s - 4.0) * m0
-            + (-12.0 * s + 6.0) * p1
-            + (6.0 * s - 2.0) * m1;
-        SteerSample {
-            angle,
-            rate: d1 / h,
-            accel: d2 / (h * h),
-        }
-    }
-}
-
-struct SignalSteer(TimeSignal);
-
-impl SteerSignal for SignalSteer {
-    fn sample(&self, t: f64) -> SteerSample {
-        let [angle, rate, accel] = self.0.eval(t);
-        SteerSample { angle, rate, accel }
-    }
 }
 
 /// The rider of a controller scene, gains designed where asked.
@@ -217,480 +149,6 @@ fn signal_of(scene: &LoadedScene) -> anyhow::Result<Option<TimeSignal>> {
             TimeSignal::new(signal, &scene.base_dir).map_err(anyhow::Error::msg)?,
         )),
         _ => Ok(None),
-    }
-}
-
-/// Run the engine for `n` samples (n - 1 steps), driving the steer as the scene says.
-#[allow(clippy::too_many_arguments)]
-fn run_engine(
-    scene: &LoadedScene,
-    bicycle: &Bicycle,
-    dt: f64,
-    n: usize,
-    rider: Option<&Rider>,
-    signal: Option<&TimeSignal>,
-    log_stride: usize,
-    progress: bool,
-) -> Result<EngineRun, engine::EngineError> {
-    let sc = &scene.scene;
-    let settings = EngineSettings {
-        dt,
-        substeps: sc.engine.substeps,
-        friction: sc.engine.friction,
-        tyre_crown_radius: sc.engine.tyre_crown_radius,
-        contact: sc.engine.contact.softness(),
-        drive: match sc.drive {
-            DriveSpec::Free => engine::Drive::Free,
-            DriveSpec::ConstantRearWheelSpeed => engine::Drive::ConstantRearWheelSpeed,
-        },
-        ..EngineSettings::default()
-    };
-    let i = &sc.initial;
-    let init = engine::InitialState {
-        speed: i.speed,
-        roll: i.roll,
-        roll_rate: i.roll_rate,
-        steer: i.steer,
-        steer_rate: i.steer_rate,
-    };
-    let mut eng = Engine::new(bicycle, &settings, &init)?;
-    let mut out = EngineRun::default();
-    let mut filter = FilterState {
-        steer: i.steer,
-        steer_rate: i.steer_rate,
-    };
-    let bar = progress_bar(progress, n as u64, "engine");
-    for k in 0..n {
-        let t = k as f64 * dt;
-        let st = eng.state();
-        let command = match (&sc.steer, rider, signal) {
-            (SteerSpec::Prescribed { .. }, _, Some(s)) => s.eval(t)[0],
-            (SteerSpec::Controller(_), Some(_), _) => filter.steer,
-            _ => f64::NAN,
-        };
-        out.states.push(st);
-        out.steer_command.push(command);
-        if k % log_stride == 0 {
-            out.poses.push(eng.pose());
-            out.pose_times.push(t);
-        }
-        if st.roll.abs() > FALL_ROLL {
-            out.fell_at = Some(t);
-            break;
-        }
-        if k + 1 == n {
-            break;
-        }
-        let input = match (&sc.steer, rider, signal) {
-            (SteerSpec::Free, _, _) => SteerInput::Free,
-            (SteerSpec::Prescribed { .. }, _, Some(s)) => {
-                let [a, r, _] = s.eval(t + dt);
-                SteerInput::Angle { angle: a, rate: r }
-            }
-            (SteerSpec::Torque { .. }, _, Some(s)) => SteerInput::Torque(s.eval(t)[0]),
-            (SteerSpec::Controller(_), Some(r), _) => {
-                let cmd = r.command(t, st.roll, st.roll_rate);
-                filter.advance(r, cmd, dt);
-                SteerInput::Angle {
-                    angle: filter.steer,
-                    rate: filter.steer_rate,
-                }
-            }
-            _ => SteerInput::Free,
-        };
-        eng.set_steer(input);
-        if let Err(e) = eng.step() {
-            out.error = Some(e.to_string());
-            break;
-        }
-        if let Some(b) = &bar {
-            if k % 256 == 0 {
-                b.set_position(k as u64);
-            }
-        }
-    }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    Ok(out)
-}
-
-/// A progress bar on a terminal (none otherwise, or when not asked).
-pub fn progress_bar(enabled: bool, len: u64, what: &str) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !enabled || !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let b = indicatif::ProgressBar::new(len);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg:>8} [{bar:40}] {pos}/{len} steps {per_sec} eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    b.set_message(what.to_string());
-    Some(b)
-}
-
-/// The roll row of the linear Whipple model with the steer as input (steer torque free to be
-/// whatever the steer needs).
-struct WhippleRollRow<'a>(&'a WhippleModel);
-
-impl roll_model::RollModel for WhippleRollRow<'_> {
-    fn roll_accel(
-        &self,
-        v: f64,
-        roll: f64,
-        roll_rate: f64,
-        steer: f64,
-        steer_rate: f64,
-        steer_accel: f64,
-    ) -> f64 {
-        let w = self.0;
-        let rest = w.generalised_forces(
-            v,
-            [roll, steer],
-            [roll_rate, steer_rate],
-            [0.0, steer_accel],
-        )[0];
-        -rest / w.m[0][0]
-    }
-    fn yaw_rate(&self, v: f64, steer: f64, steer_rate: f64) -> f64 {
-        self.0.yaw_rate(v, steer, steer_rate)
-    }
-}
-
-/// A model run fed a steer signal from its t = 0: (signal, roll0 rad, roll rate0 rad/s,
-/// samples) -> trajectory.
-type ReplayRun<'a> = dyn Fn(&dyn SteerSignal, f64, f64, usize) -> anyhow::Result<Trajectory> + 'a;
-
-/// A steer signal seen from `t0`: `sample(t)` is the inner signal at `t0 + t`.
-struct Shifted<'a> {
-    inner: &'a dyn SteerSignal,
-    t0: f64,
-}
-
-impl SteerSignal for Shifted<'_> {
-    fn sample(&self, t: f64) -> SteerSample {
-        self.inner.sample(self.t0 + t)
-    }
-}
-
-/// Predictions restarted from the engine every `every` samples, stitched into one trajectory
-/// of `n` samples at step `dt`: segment k starts at sample k * every from the engine's roll,
-/// roll rate, heading and rear-contact position there, runs `segment(t0, anchor, len)` (a
-/// model run from t = 0 with `len` samples, its heading and position starting at 0), and is
-/// placed in the world by the engine's heading and position at t0. The error then measures
-/// how well the model predicts over one horizon, not how an open-loop unstable roll mode
-/// amplifies a tiny mismatch over the whole run.
-pub fn stitch_restarts(
-    n: usize,
-    every: usize,
-    dt: f64,
-    anchors: &[EngineState],
-    segment: &dyn Fn(f64, &EngineState, usize) -> anyhow::Result<Trajectory>,
-) -> anyhow::Result<Trajectory> {
-    let every = every.max(1);
-    let mut out = Trajectory::with_capacity(n);
-    let mut torque = Vec::new();
-    let mut start = 0;
-    while start < n {
-        let len = every.min(n - start);
-        let a = anchors.get(start).ok_or_else(|| {
-            anyhow::anyhow!(
-                "no engine state at sample {start} to restart from ({} states)",
-                anchors.len()
-            )
-        })?;
-        let t0 = start as f64 * dt;
-        let seg = segment(t0, a, len)?;
-        // A model run that stops early (a non-finite state) ends the trajectory there, as a
-        // single prediction would.
-        let full = len;
-        let len = len.min(seg.len());
-        // Model frame: heading 0 along +x, y to the left; world: the engine's at t0.
-        let (sin, cos) = a.yaw.sin_cos();
-        let (x0, y0) = (a.rear_contact[0], a.rear_contact[1]);
-        for k in 0..len {
-            let (xs, ys) = (seg.x[k], seg.y[k]);
-            out.push(
-                t0 + seg.time[k],
-                seg.roll[k],
-                seg.roll_rate[k],
-                seg.steer[k],
-                seg.steer_rate[k],
-                a.yaw + seg.yaw[k],
-                seg.yaw_rate[k],
-                x0 + cos * xs + sin * ys,
-                y0 - sin * xs + cos * ys,
-            );
-        }
-        torque.extend(seg.steer_torque.iter().take(len));
-        if len < full {
-            break;
-        }
-        start += len;
-    }
-    if torque.len() == out.len() {
-        out.steer_torque = torque;
-    }
-    Ok(out)
-}
-
-/// What a model run needs from the scene, shared by every model.
-struct ModelContext<'a> {
-    scene: &'a LoadedScene,
-    dt: f64,
-    n: usize,
-    /// The engine's measured steer, when the drive is replay.
-    history: Option<&'a dyn SteerSignal>,
-    /// With replay and a `replay_horizon`: the engine's states (one per sample) and the
-    /// number of samples between restarts.
-    restarts: Option<(&'a [EngineState], usize)>,
-    rider: Option<&'a Rider>,
-    /// The scene's prescribed steer signal (prescribed scenes only).
-    prescribed: Option<SignalSteer>,
-}
-
-/// A model's run: the drive used, what drove it, and its trajectory.
-type Driven = (DriveMode, String, Trajectory);
-
-impl ModelContext<'_> {
-    fn initial(&self) -> &crate::scene::InitialSpec {
-        &self.scene.scene.initial
-    }
-
-    /// A steer-input roll model on a steer history.
-    fn on_history(&self, m: &dyn roll_model::RollModel, h: &dyn SteerSignal) -> Trajectory {
-        let i = self.initial();
-        roll_model::simulate(
-            m,
-            i.speed,
-            i.roll,
-            i.roll_rate,
-            &SteerDriver::History(h),
-            self.dt,
-            self.n,
-        )
-    }
-
-    /// A model fed the engine's measured steer `h`: one prediction over the whole run, or,
-    /// with a replay horizon, predictions restarted from the engine's state every horizon
-    /// ([`stitch_restarts`]). `run(signal, roll0, roll_rate0, samples)` runs the model from
-    /// t = 0 of `signal`.
-    fn replayed(&self, h: &dyn SteerSignal, run: &ReplayRun<'_>) -> anyhow::Result<Trajectory> {
-        let i = self.initial();
-        match self.restarts {
-            None => run(h, i.roll, i.roll_rate, self.n),
-            Some((states, every)) => {
-                stitch_restarts(self.n, every, self.dt, states, &|t0, a, len| {
-                    run(&Shifted { inner: h, t0 }, a.roll, a.roll_rate, len)
-                })
-            }
-        }
-    }
-
-    /// The replay note: what the model was fed, and how often it was restarted.
-    fn replay_note(&self, what: &str) -> String {
-        match self.restarts {
-            None => format!("{what} fed the engine's measured steer"),
-            Some((_, every)) => format!(
-                "{what} fed the engine's measured steer, restarted from the engine's roll, roll \
-                 rate, heading and position every {} s",
-                crate::report::fmt_g(every as f64 * self.dt)
-            ),
-        }
-    }
-
-    /// Replay of the engine's steer or the scene's rider on the model's own roll, whichever
-    /// applies; `None` when the scene has neither (the model then needs its own steer law).
-    fn replay_or_rider(
-        &self,
-        m: &dyn roll_model::RollModel,
-        what: &str,
-    ) -> Option<anyhow::Result<Driven>> {
-        let i = self.initial();
-        if let Some(h) = self.history {
-            let v = i.speed;
-            let tr = self.replayed(h, &|sig, roll0, rate0, len| {
-                Ok(roll_model::simulate(
-                    m,
-                    v,
-                    roll0,
-                    rate0,
-                    &SteerDriver::History(sig),
-                    self.dt,
-                    len,
-                ))
-            });
-            return Some(tr.map(|tr| (DriveMode::Replay, self.replay_note(what), tr)));
-        }
-        let r = self
-            .rider
-            .filter(|_| matches!(self.scene.scene.steer, SteerSpec::Controller(_)))?;
-        let driver = SteerDriver::Rider(r, i.steer, i.steer_rate);
-        let tr = roll_model::simulate(m, i.speed, i.roll, i.roll_rate, &driver, self.dt, self.n);
-        Some(Ok((
-            DriveMode::ClosedLoop,
-            format!("{what} with the scene's rider on its own roll"),
-            tr,
-        )))
-    }
-
-    /// The steer held at its initial value (for models without a steer law of their own).
-    fn held_steer(&self) -> impl Fn(f64) -> SteerSample + Send + Sync {
-        let steer0 = self.initial().steer;
-        move |_t: f64| SteerSample {
-            angle: steer0,
-            rate: 0.0,
-            accel: 0.0,
-        }
-    }
-}
-
-fn run_huang(
-    c: &ModelContext<'_>,
-    bicycle: &Bicycle,
-    reading: InertiaReading,
-) -> anyhow::Result<Driven> {
-    let p = HuangParameters::from_bicycle(bicycle, reading)?
-        .with_eq19_inertia(c.scene.scene.models.huang_eq19);
-    if let Some(d) = c.replay_or_rider(&p, "eq 17") {
-        return d;
-    }
-    if let Some(s) = &c.prescribed {
-        return Ok((
-            DriveMode::ClosedLoop,
-            "eq 17 fed the prescribed steer".into(),
-            c.on_history(&p, s),
-        ));
-    }
-    let i = c.initial();
-    let init = ModelInitial {
-        speed: i.speed,
-        roll: i.roll,
-        roll_rate: i.roll_rate,
-        steer: i.steer,
-    };
-    let tr = huang::simulate(&p, &init, SteerLaw::Eq19, &c.held_steer(), c.dt, c.n);
-    Ok((
-        DriveMode::ClosedLoop,
-        "eq 17 with its own free-steer law, eq 19".into(),
-        tr,
-    ))
-}
-
-fn run_astrom(c: &ModelContext<'_>, bicycle: &Bicycle) -> anyhow::Result<Driven> {
-    let p = AstromParameters::from_bicycle(bicycle)?;
-    if let Some(d) = c.replay_or_rider(&p, "roll model") {
-        return d;
-    }
-    let i = c.initial();
-    // Prescribed steps are integrated exactly in Astrom's own momentum form.
-    if let Some(s) = &c.prescribed {
-        let tr = astrom::simulate(&p, i.speed, i.roll, i.roll_rate, s, c.dt, c.n);
-        return Ok((DriveMode::ClosedLoop, "fed the prescribed steer".into(), tr));
-    }
-    let tr = astrom::simulate(&p, i.speed, i.roll, i.roll_rate, &c.held_steer(), c.dt, c.n);
-    Ok((
-        DriveMode::ClosedLoop,
-        "no steer law of its own: steer held at its initial value".into(),
-        tr,
-    ))
-}
-
-fn run_whipple(
-    c: &ModelContext<'_>,
-    bicycle: &Bicycle,
-    signal: Option<&TimeSignal>,
-) -> anyhow::Result<Driven> {
-    let w = WhippleModel::from_bicycle(bicycle)?;
-    let i = c.initial();
-    let (v, dt, n) = (i.speed, c.dt, c.n);
-    let x0 = [i.roll, i.steer, i.roll_rate, i.steer_rate];
-    match (&c.scene.scene.steer, signal) {
-        // The Whipple model predicts its own steer: it always runs closed loop here.
-        (SteerSpec::Free, _) => {
-            let tr = w.free_response(v, x0, dt, n)?;
-            Ok((
-                DriveMode::ClosedLoop,
-                "free steer (steer torque 0): its own steer".into(),
-                tr,
-            ))
-        }
-        (SteerSpec::Torque { .. }, Some(s)) => {
-            let s = s.clone();
-            let tr = w.torque_response(v, x0, &move |t| [0.0, s.eval(t)[0]], dt, n)?;
-            Ok((DriveMode::ClosedLoop, "the scene's steer torque".into(), tr))
-        }
-        _ => {
-            if let Some(h) = c.history {
-                let tr = c.replayed(h, &|sig, roll0, rate0, len| {
-                    Ok(w.prescribed_steer_response(v, [roll0, rate0], sig, dt, len)?)
-                })?;
-                return Ok((DriveMode::Replay, c.replay_note("roll row"), tr));
-            }
-            if let Some(d) = c.replay_or_rider(&WhippleRollRow(&w), "roll row") {
-                return d;
-            }
-            if let Some(s) = &c.prescribed {
-                let tr = w.prescribed_steer_response(v, [i.roll, i.roll_rate], s, dt, n)?;
-                return Ok((
-                    DriveMode::ClosedLoop,
-                    "roll row fed the prescribed steer".into(),
-                    tr,
-                ));
-            }
-            let tr = w.free_response(v, x0, dt, n)?;
-            Ok((DriveMode::ClosedLoop, "free steer".into(), tr))
-        }
-    }
-}
-
-/// Run one analytic model as the scene asks. Returns the drive used, a note and the trajectory.
-#[allow(clippy::too_many_arguments)]
-fn run_model(
-    name: &str,
-    scene: &LoadedScene,
-    bicycle: &Bicycle,
-    dt: f64,
-    n: usize,
-    drive: DriveMode,
-    rider: Option<&Rider>,
-    signal: Option<&TimeSignal>,
-    engine_steer: Option<&SampledSteer>,
-    engine_states: &[EngineState],
-) -> anyhow::Result<Driven> {
-    let history = engine_steer
-        .filter(|_| drive == DriveMode::Replay)
-        .map(|s| s as &dyn SteerSignal);
-    let restarts = scene
-        .scene
-        .models
-        .replay_horizon
-        .filter(|_| history.is_some() && !engine_states.is_empty())
-        .map(|h| (engine_states, ((h / dt).round() as usize).max(2)))
-        // A horizon as long as the run is a single prediction.
-        .filter(|(_, every)| *every < n);
-    let prescribed = signal
-        .filter(|_| matches!(scene.scene.steer, SteerSpec::Prescribed { .. }))
-        .map(|s| SignalSteer(s.clone()));
-    let c = ModelContext {
-        scene,
-        dt,
-        n,
-        history,
-        restarts,
-        rider,
-        prescribed,
-    };
-    match name {
-        "huang" => run_huang(&c, bicycle, scene.scene.models.huang_inertia),
-        "huang_as_published" => run_huang(&c, bicycle, InertiaReading::AsPublished),
-        "astrom" => run_astrom(&c, bicycle),
-        "whipple" => run_whipple(&c, bicycle, signal),
-        other => anyhow::bail!("unknown model '{other}'"),
     }
 }
 
@@ -770,7 +228,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let engine = if opts.analytic_only {
         None
     } else {
-        let run = run_engine(
+        let run = drive::engine(
             scene,
             &bicycle,
             dt,
@@ -817,9 +275,9 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             text: "models.replay_horizon is ignored: the models run closed_loop".into(),
         });
     }
-    let mut models = Vec::new();
+    let mut driven = Vec::new();
     for name in &sc.models.run {
-        match run_model(
+        match drive::model(
             name,
             scene,
             &bicycle,
@@ -831,35 +289,86 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             engine_steer.as_ref(),
             engine.as_ref().map_or(&[][..], |e| &e.states[..]),
         ) {
-            Ok((drive, note, trajectory)) => {
-                let metrics = engine
-                    .as_ref()
-                    .map(|e| metrics_of(e, &trajectory, drive, sc))
-                    .unwrap_or_default();
-                for (state, m) in &metrics {
-                    if let Some(t) = m.divergence_time {
-                        events.push(crate::trace::Event {
-                            time: t,
-                            level: "info",
-                            text: format!(
-                                "{name}: {state} error exceeds tolerance at t = {t:.3} s"
-                            ),
-                        });
-                    }
+            Ok(d) => {
+                if let Some(stop) = d.nonlinear.as_ref().and_then(|r| r.stop.as_ref()) {
+                    events.push(crate::trace::Event {
+                        time: stop.time,
+                        level: "warn",
+                        text: format!("{name} stopped at t = {:.3} s: {}", stop.time, stop.reason),
+                    });
                 }
-                models.push(ModelRun {
-                    name: name.clone(),
-                    drive,
-                    note,
-                    trajectory,
-                    metrics,
-                });
+                driven.push((name.clone(), d));
             }
             Err(e) => events.push(crate::trace::Event {
                 time: 0.0,
                 level: "warn",
                 text: format!("{name} not run: {e}"),
             }),
+        }
+    }
+    let engine_trajectory = engine.as_ref().map(EngineRun::trajectory);
+    let nonlinear_run = driven
+        .iter()
+        .find(|(name, _)| name == nonlinear::NAME)
+        .map(|(_, d)| d);
+    let reference = match sc.models.reference {
+        Reference::Engine => engine_trajectory.as_ref(),
+        Reference::WhippleNonlinear => {
+            if nonlinear_run.is_none() {
+                anyhow::bail!(
+                    "models.reference = \"{}\" of {}: the {} model did not run (see the log)",
+                    nonlinear::NAME,
+                    scene.origin,
+                    nonlinear::NAME
+                );
+            }
+            nonlinear_run.map(|d| &d.trajectory)
+        }
+    };
+    let mut models = Vec::new();
+    for (name, d) in &driven {
+        let against_itself =
+            sc.models.reference == Reference::WhippleNonlinear && name == nonlinear::NAME;
+        let metrics = reference
+            .filter(|_| !against_itself)
+            .map(|r| metrics_of(r, &d.trajectory, d.drive, &sc.tolerances, None))
+            .unwrap_or_default();
+        for (state, m) in &metrics {
+            if let Some(t) = m.divergence_time {
+                events.push(crate::trace::Event {
+                    time: t,
+                    level: "info",
+                    text: format!("{name}: {state} error exceeds tolerance at t = {t:.3} s"),
+                });
+            }
+        }
+        models.push(ModelRun {
+            name: name.clone(),
+            drive: d.drive,
+            note: d.note.clone(),
+            trajectory: d.trajectory.clone(),
+            metrics,
+            nonlinear: d.nonlinear.clone(),
+        });
+    }
+    let engine_reference = engine_reference(
+        engine_trajectory.as_ref(),
+        nonlinear_run,
+        sc,
+        opts.analytic_only,
+    );
+    if let Ok(r) = &engine_reference {
+        if let (Some(t), Some(why)) = (r.valid_until, &r.contact_lost) {
+            events.push(crate::trace::Event {
+                time: t,
+                level: "warn",
+                text: format!(
+                    "{}: {why} at t = {t:.3} s; from here the bilateral model and the engine's \
+                     one-sided contact part ways for a physical reason, and the engine's error is \
+                     measured only up to here",
+                    nonlinear::NAME
+                ),
+            });
         }
     }
     let residuals = engine
@@ -879,6 +388,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         duration,
         engine,
         models,
+        engine_reference,
         residuals,
         rider_gains: rider.map(|r| r.gains),
         reductions,
@@ -886,36 +396,80 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     })
 }
 
+/// Error metrics of `tr` against `reference` (the engine's or the nonlinear model's
+/// trajectory), over the first `limit` samples (all when `None`).
 fn metrics_of(
-    e: &EngineRun,
+    reference: &Trajectory,
     tr: &Trajectory,
     drive: DriveMode,
-    sc: &crate::scene::Scene,
+    tol: &crate::scene::Tolerances,
+    limit: Option<usize>,
 ) -> BTreeMap<String, StateMetrics> {
-    let time: Vec<f64> = e.states.iter().map(|s| s.time).collect();
-    let col = |f: fn(&EngineState) -> f64| e.states.iter().map(f).collect::<Vec<f64>>();
-    let tol = &sc.tolerances;
+    let n = limit.unwrap_or(usize::MAX).min(reference.len());
+    let time = &reference.time[..n];
+    let cut = |v: &[f64]| -> Vec<f64> { v[..n.min(v.len())].to_vec() };
     let mut m = BTreeMap::new();
-    m.insert(
-        "roll".into(),
-        compare::compare(&time, &col(|s| s.roll), &tr.roll, tol.roll),
+    let mut add = |name: &str, r: &[f64], x: &[f64], t: f64| {
+        m.insert(
+            name.to_string(),
+            compare::compare(time, &cut(r), &cut(x), t),
+        );
+    };
+    add("roll", &reference.roll, &tr.roll, tol.roll);
+    add(
+        "roll_rate",
+        &reference.roll_rate,
+        &tr.roll_rate,
+        tol.roll_rate,
     );
-    m.insert(
-        "roll_rate".into(),
-        compare::compare(&time, &col(|s| s.roll_rate), &tr.roll_rate, tol.roll_rate),
-    );
-    m.insert(
-        "yaw".into(),
-        compare::compare(&time, &col(|s| s.yaw), &tr.yaw, tol.yaw),
-    );
+    add("yaw", &reference.yaw, &tr.yaw, tol.yaw);
     // Steer is compared only where the model computes it (not when it was fed the engine's).
     if drive == DriveMode::ClosedLoop {
-        m.insert(
-            "steer".into(),
-            compare::compare(&time, &col(|s| s.steer), &tr.steer, tol.steer),
-        );
+        add("steer", &reference.steer, &tr.steer, tol.steer);
     }
     m
+}
+
+/// The engine's own error: the engine against the nonlinear Whipple model (same drive), up to
+/// the time a real wheel would lift or slip; `Err` with the reason where it is not measured.
+fn engine_reference(
+    engine: Option<&Trajectory>,
+    nonlinear_run: Option<&drive::Driven>,
+    sc: &crate::scene::Scene,
+    analytic_only: bool,
+) -> Result<EngineReference, String> {
+    if analytic_only {
+        return Err("no engine run (--analytic-only)".into());
+    }
+    let engine = engine.ok_or("no engine run")?;
+    if sc.engine.tyre_crown_radius > 0.0 {
+        return Err(format!(
+            "the engine's tyres have a toroidal crown (engine.tyre_crown_radius = {} m): the \
+             knife-edge Whipple model does not describe them",
+            sc.engine.tyre_crown_radius
+        ));
+    }
+    let d = nonlinear_run.ok_or_else(|| {
+        format!(
+            "the {} model did not run (not in models.run, or it cannot use this bicycle: see \
+             the log)",
+            nonlinear::NAME
+        )
+    })?;
+    let lost = d
+        .nonlinear
+        .as_ref()
+        .and_then(|r| r.contact_lost(sc.engine.friction));
+    let limit = lost
+        .as_ref()
+        .map(|(t, _)| (t / engine.time.get(1).map_or(1.0, |t1| *t1)).round() as usize);
+    let states = metrics_of(&d.trajectory, engine, d.drive, &sc.tolerances, limit);
+    Ok(EngineReference {
+        model: nonlinear::NAME,
+        states,
+        valid_until: lost.as_ref().map(|(t, _)| *t),
+        contact_lost: lost.map(|(_, why)| why),
+    })
 }
 
 /// The reduction of the bicycle to each model's parameters, as printed in reports.
@@ -946,6 +500,16 @@ pub fn reductions_text(b: &Bicycle, reading: InertiaReading) -> anyhow::Result<S
             w.m, w.c1, w.k0, w.k2
         )),
         Err(e) => s.push_str(&format!("whipple: {e}\n")),
+    }
+    match nonlinear::NonlinearWhipple::from_bicycle(b) {
+        Ok(m) => {
+            let l = &m.lengths;
+            s.push_str(&format!(
+                "whipple_nonlinear (Moore 2012 geometry): d1 = {:.6}, d2 = {:.6}, d3 = {:.6} m; rear body at l1 = {:.6}, l2 = {:.6} m; front assembly at l3 = {:.6}, l4 = {:.6} m; integrated by Dormand-Prince 8(5,3) at tolerance {:e}\n",
+                l.d1, l.d2, l.d3, l.l1, l.l2, l.l3, l.l4, nonlinear::simulate::TOLERANCE
+            ))
+        }
+        Err(e) => s.push_str(&format!("whipple_nonlinear: {e}\n")),
     }
     Ok(s)
 }

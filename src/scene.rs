@@ -322,11 +322,33 @@ impl DriveMode {
     }
 }
 
+/// What the models' errors are measured against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
+pub enum Reference {
+    /// The engine (the cross-check: model error plus the engine's own error).
+    #[default]
+    Engine,
+    /// The exact nonlinear Whipple model (the small-angle approximation's error alone).
+    WhippleNonlinear,
+}
+
+impl Reference {
+    /// Name in scene files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reference::Engine => "engine",
+            Reference::WhippleNonlinear => "whipple_nonlinear",
+        }
+    }
+}
+
 /// Which models to run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelsSpec {
-    /// Models: any of `huang`, `huang_as_published`, `astrom`, `whipple`.
+    /// Models: any of `huang`, `huang_as_published`, `astrom`, `whipple`, `whipple_nonlinear`.
     #[serde(default = "default_models")]
     pub run: Vec<String>,
     /// `replay` or `closed_loop`.
@@ -347,10 +369,16 @@ pub struct ModelsSpec {
     /// bicycle amplifies any mismatch by e^(s t) in replay; this bounds t.
     #[serde(default)]
     pub replay_horizon: Option<f64>,
+    /// What the model errors are measured against: `engine` (default) or
+    /// `whipple_nonlinear` (which must then be in `run`).
+    #[serde(default)]
+    pub reference: Reference,
 }
 
 fn default_models() -> Vec<String> {
-    vec!["huang".into(), "astrom".into(), "whipple".into()]
+    ["huang", "astrom", "whipple", "whipple_nonlinear"]
+        .map(String::from)
+        .to_vec()
 }
 
 impl Default for ModelsSpec {
@@ -362,12 +390,19 @@ impl Default for ModelsSpec {
             huang_eq18: Eq18Reading::default(),
             huang_eq19: Eq19Inertia::default(),
             replay_horizon: None,
+            reference: Reference::default(),
         }
     }
 }
 
 /// Model names accepted in `models.run`.
-pub const MODEL_NAMES: [&str; 4] = ["huang", "huang_as_published", "astrom", "whipple"];
+pub const MODEL_NAMES: [&str; 5] = [
+    "huang",
+    "huang_as_published",
+    "astrom",
+    "whipple",
+    "whipple_nonlinear",
+];
 
 /// Absolute error thresholds for the divergence time of each state.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -896,6 +931,15 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
                 format!("model names from {}", MODEL_NAMES.join(", ")),
             ));
         }
+    }
+    if sc.models.reference == Reference::WhippleNonlinear
+        && !sc.models.run.iter().any(|m| m == "whipple_nonlinear")
+    {
+        return Err(s.invalid(
+            "models.reference",
+            "\"whipple_nonlinear\"",
+            "\"engine\", or \"whipple_nonlinear\" with whipple_nonlinear in models.run",
+        ));
     }
     let t = &sc.tolerances;
     for (k, v) in [

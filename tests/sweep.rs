@@ -36,13 +36,14 @@ steps = 3
 "#;
 
 /// The outputs compared byte for byte between ways of running the sweep.
-const OUTPUTS: [&str; 6] = [
+const OUTPUTS: [&str; 7] = [
     "cases.csv",
     "summary.json",
     "sweep.json",
     "huang.png",
     "astrom.png",
     "whipple.png",
+    "engine.png",
 ];
 
 /// A folder that lives as long as the test process (the reference run is shared).
@@ -157,7 +158,18 @@ fn small_sweep_writes_every_output_and_the_map_follows_the_physics() {
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
     let models = summary["models"].as_array().unwrap();
-    assert_eq!(models.len(), 3);
+    // The three models and the engine's own error against whipple_nonlinear.
+    assert_eq!(models.len(), 4);
+    assert_eq!(models[3]["model"], "engine");
+    // The engine's own error is measured in every case, and at 2 deg it is far inside 5 %.
+    let engine = col("engine.relative_rms");
+    for r in &rows {
+        let e: f64 = r[engine].parse().unwrap();
+        assert!(e.is_finite() && e >= 0.0, "{r:?}");
+        if r[lean] == "2" {
+            assert!(e < 0.02, "engine error at 2 deg: {r:?}");
+        }
+    }
     let whipple_b = models.iter().find(|m| m["model"] == "whipple").unwrap()["boundary"]
         .as_array()
         .unwrap()

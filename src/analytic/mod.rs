@@ -1,12 +1,15 @@
 //! The analytic models, each derived from the one [`Bicycle`](crate::bicycle::Bicycle)
 //! description: [`huang`] (the seed paper), [`astrom`] (Astrom, Klein & Lennartsson 2005) and
-//! [`whipple`] (Meijaard et al. 2007 linearised benchmark). All use [`integrate`].
+//! [`whipple`] (Meijaard et al. 2007 linearised benchmark), all integrated by [`integrate`], and
+//! [`whipple_nonlinear`] (the same benchmark bicycle without linearisation, the exact reference,
+//! integrated adaptively to 1e-10).
 //!
 //! Every model's public inputs and outputs use the benchmark's sign convention: roll positive =
 //! lean right, steer positive = steer right, yaw positive = heading turns right.
 
 pub mod integrate;
 pub mod whipple;
+pub mod whipple_nonlinear;
 
 /// A steer angle history given to a model as input: angle, rate and acceleration at a time.
 pub trait SteerSignal: Send + Sync {

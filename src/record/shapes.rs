@@ -29,7 +29,9 @@ pub fn source_colour(source: &str) -> [u8; 3] {
         "huang_as_published" => [230, 70, 190],
         "astrom" | "åström" | "aström" => [31, 160, 255],
         "whipple" | "linear" | "benchmark" => [44, 200, 60],
-        "carvallo" => [214, 39, 40],
+        // The exact nonlinear reference: a deep red, far from every small-angle model's hue.
+        "whipple_nonlinear" => [214, 39, 40],
+        "carvallo" => [255, 152, 150],
         "reference" | "meijaard" => [190, 110, 255],
         "residual" => [255, 215, 0],
         other => hashed_colour(other),

@@ -241,11 +241,17 @@ pub fn run_case(sweep: &Sweep, index: usize) -> CaseRecord {
         error: out.engine.as_ref().and_then(|e| e.error.clone()),
     });
     for name in &s.models {
-        let m = out
-            .models
-            .iter()
-            .find(|m| &m.name == name)
-            .and_then(|m| m.metrics.get(&s.state));
+        let m = if name == super::ENGINE {
+            out.engine_reference
+                .as_ref()
+                .ok()
+                .and_then(|r| r.states.get(&s.state))
+        } else {
+            out.models
+                .iter()
+                .find(|m| &m.name == name)
+                .and_then(|m| m.metrics.get(&s.state))
+        };
         rec.models.insert(
             name.clone(),
             ModelOutcome {

@@ -68,6 +68,11 @@ pub struct SweepFile {
     /// Metric of that state to judge them by.
     #[serde(default)]
     pub metric: Metric,
+    /// What the models are measured against: `engine` (default) or `whipple_nonlinear` (the
+    /// exact nonlinear model: the small-angle error alone). Either way every case also
+    /// measures the engine's own error against whipple_nonlinear, judged as `engine`.
+    #[serde(default)]
+    pub reference: crate::scene::Reference,
     /// A model is within tolerance in a case when its metric is at most this (default 0.05,
     /// i.e. 5 % for the relative RMS; state units for the absolute metrics).
     #[serde(default = "default_tolerance")]
@@ -81,6 +86,10 @@ pub struct SweepFile {
     /// The optional second axis: one boundary value per value of it.
     pub axis2: Option<AxisSpec>,
 }
+
+/// The judged entry that is the engine's own error (against whipple_nonlinear), beside the
+/// models.
+pub const ENGINE: &str = "engine";
 
 fn default_state() -> String {
     "roll".into()
@@ -212,8 +221,12 @@ pub struct Settings {
     pub scene: String,
     /// The axes (one or two); cases are numbered with axis 1 varying fastest.
     pub axes: Vec<Axis>,
-    /// Models judged, in order.
+    /// Models judged, in order; the last, `engine`, is the engine's own error against
+    /// whipple_nonlinear.
     pub models: Vec<String>,
+    /// What the models are measured against.
+    #[serde(default)]
+    pub reference: crate::scene::Reference,
     /// State judged.
     pub state: String,
     /// Metric judged.
@@ -398,7 +411,30 @@ impl Sweep {
                 )
             })?;
         }
-        let run = toml::Value::Array(models.iter().cloned().map(toml::Value::String).collect());
+        // The scene runs the judged models and, for the engine's own error, the nonlinear one.
+        let mut scene_models = models.clone();
+        if !scene_models.iter().any(|m| m == "whipple_nonlinear") {
+            scene_models.push("whipple_nonlinear".into());
+        }
+        let run = toml::Value::Array(
+            scene_models
+                .iter()
+                .cloned()
+                .map(toml::Value::String)
+                .collect(),
+        );
+        set_value(
+            &mut table,
+            "models.reference",
+            toml::Value::String(file.reference.name().into()),
+        )
+        .map_err(|why| {
+            bad(
+                "reference",
+                format!("\"{}\"", file.reference.name()),
+                format!("{why} in the base scene"),
+            )
+        })?;
         set_value(&mut table, "models.run", run).map_err(|why| {
             bad(
                 "models",
@@ -424,12 +460,15 @@ impl Sweep {
             }
         }
 
+        let mut models = models;
+        models.push(ENGINE.into());
         let mut settings = Settings {
             name: file.name.clone(),
             description: file.description.clone(),
             scene: file.scene.clone(),
             axes,
             models,
+            reference: file.reference,
             state: file.state.clone(),
             metric: file.metric,
             tolerance: file.tolerance,
