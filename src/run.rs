@@ -463,6 +463,15 @@ fn engine_reference(
     let limit = lost
         .as_ref()
         .map(|(t, _)| (t / engine.time.get(1).map_or(1.0, |t1| *t1)).round() as usize);
+    if let (Some(n), Some((t, why))) = (limit, &lost) {
+        if n < 2 {
+            return Err(format!(
+                "the {} model says the {why} at t = {t:.3} s: from the start the engine's one-sided \
+                 contact and the model's bilateral one describe different bicycles",
+                nonlinear::NAME
+            ));
+        }
+    }
     let states = metrics_of(&d.trajectory, engine, d.drive, &sc.tolerances, limit);
     Ok(EngineReference {
         model: nonlinear::NAME,

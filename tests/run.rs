@@ -28,8 +28,26 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
         ] {
             assert!(j.get(key).is_some(), "{name}: key {key}");
         }
-        for key in ["max_slip", "energy_drift", "steer_tracking_rms", "fell_at"] {
+        for key in [
+            "max_slip",
+            "energy_drift",
+            "steer_tracking_rms",
+            "fell_at",
+            "reference_error",
+            "reference_error_note",
+        ] {
             assert!(j["engine"].get(key).is_some(), "{name}: engine.{key}");
+        }
+        // The nonlinear model runs in every shipped scene, and the engine's own error is
+        // measured against it, or said why not.
+        assert!(j["models"].get("whipple_nonlinear").is_some(), "{name}");
+        let re = &j["engine"]["reference_error"];
+        if re.is_null() {
+            assert!(j["engine"]["reference_error_note"].is_string(), "{name}");
+        } else {
+            assert_eq!(re["model"], "whipple_nonlinear", "{name}");
+            assert!(re["states"]["roll"]["relative_rms"].is_number(), "{name}");
+            assert!(re.get("valid_until").is_some(), "{name}");
         }
         for (model, m) in j["models"].as_object().unwrap() {
             let drive = m["drive"].as_str().unwrap();
@@ -504,4 +522,183 @@ fn cli_drive_and_replay_horizon_override_the_scene() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--replay-horizon"));
+}
+
+/// A scene of the benchmark bicycle at 5 m/s with free steer, `initial` its `[initial]` lines
+/// after the speed, run against the nonlinear reference.
+fn benchmark_scene(initial: &str, duration: f64, extra: &str) -> String {
+    format!(
+        "name = \"t\"\nduration = {duration}\ndt = 0.001\n[bicycle]\npreset = \"benchmark\"\n\
+         [initial]\nspeed = 5.0\n{initial}\n[steer]\nmode = \"free\"\n[drive]\nmode = \"free\"\n\
+         [models]\nrun = [\"whipple\", \"whipple_nonlinear\"]\nreference = \"whipple_nonlinear\"\n{extra}"
+    )
+}
+
+#[test]
+fn the_engines_own_error_and_the_small_angle_error_are_told_apart() {
+    // The figures of the issue that asked for the nonlinear model, measured there against an
+    // independent high-accuracy nonlinear Whipple solution: after a 0.5 rad/s kick at 5 m/s,
+    // over 10 s, the engine at 1 ms is 26.0 % off and the linear model 10.7 %; from 0.3 rad of
+    // lean (no kick, 5 s) the engine is 1.0 % off and the linear model 59 %.
+    let run = |text: String| {
+        let s = scene::parse(&text, "t.toml", std::path::Path::new(".")).unwrap();
+        run::run(&s, &RunOptions::default()).unwrap()
+    };
+    let kick = run(benchmark_scene("roll_rate = 0.5", 10.0, ""));
+    let engine = kick.engine_reference.as_ref().unwrap().states["roll"].relative_rms;
+    let linear = kick
+        .models
+        .iter()
+        .find(|m| m.name == "whipple")
+        .unwrap()
+        .metrics["roll"]
+        .relative_rms;
+    let lean = run(benchmark_scene("roll = 0.3", 5.0, ""));
+    let engine_l = lean.engine_reference.as_ref().unwrap().states["roll"].relative_rms;
+    let linear_l = lean
+        .models
+        .iter()
+        .find(|m| m.name == "whipple")
+        .unwrap()
+        .metrics["roll"]
+        .relative_rms;
+    eprintln!(
+        "kick 0.5 rad/s, 10 s: engine {:.2} %, linear {:.2} %; lean 0.3 rad, 5 s: engine {:.2} %, linear {:.2} % (all against whipple_nonlinear)",
+        100.0 * engine, 100.0 * linear, 100.0 * engine_l, 100.0 * linear_l
+    );
+    for (got, want) in [
+        (engine, 0.260),
+        (linear, 0.107),
+        (engine_l, 0.010),
+        (linear_l, 0.59),
+    ] {
+        assert!((got - want).abs() < 0.03 * want, "{got} vs {want}");
+    }
+    // Against itself the reference has no metrics; the table says how to read the ladder.
+    let nl = kick
+        .models
+        .iter()
+        .find(|m| m.name == "whipple_nonlinear")
+        .unwrap();
+    assert!(nl.metrics.is_empty());
+    let table = report::summary_table(&kick);
+    assert!(
+        table.contains("the engine's own error, against whipple_nonlinear"),
+        "{table}"
+    );
+    assert!(table.contains("Reading the ladder"), "{table}");
+    // The recording gets the model's series and the engine's error.
+    let trace = report::to_trace(&kick);
+    for path in [
+        "plot/roll/whipple_nonlinear",
+        "plot/error/engine/roll",
+        "plot/error/whipple/roll",
+    ] {
+        assert!(trace.plots.iter().any(|p| p.path == path), "{path}");
+    }
+    assert!(trace
+        .ghost_poses
+        .iter()
+        .any(|(m, _)| m == "whipple_nonlinear"));
+}
+
+#[test]
+fn the_reference_error_is_null_with_a_reason_outside_the_models_idealisation() {
+    let run = |text: String| {
+        let s = scene::parse(&text, "t.toml", std::path::Path::new(".")).unwrap();
+        run::run(&s, &RunOptions::default()).unwrap()
+    };
+    // A toroidal tyre crown is not a knife edge.
+    let crown = run(benchmark_scene(
+        "roll_rate = 0.05",
+        1.0,
+        "[engine]\ntyre_crown_radius = 0.02\n",
+    ));
+    let why = crown.engine_reference.as_ref().unwrap_err();
+    assert!(why.contains("toroidal"), "{why}");
+    let j = report::to_json(&crown);
+    assert!(j["engine"]["reference_error"].is_null());
+    assert!(j["engine"]["reference_error_note"]
+        .as_str()
+        .unwrap()
+        .contains("tyre_crown_radius"));
+    // The two-mass skate's rear wheel would lift at once: the model's own contact force says
+    // so (the static rear load is negative), so the engine's error is not counted at all.
+    let tms = run::run(
+        &LoadedScene::embedded("tms").unwrap().unwrap(),
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let why = tms.engine_reference.as_ref().unwrap_err();
+    assert!(why.contains("rear wheel lifts"), "{why}");
+    let nl = tms
+        .models
+        .iter()
+        .find(|m| m.name == "whipple_nonlinear")
+        .unwrap();
+    let first = &nl.nonlinear.as_ref().unwrap().samples[0];
+    let mp = tms.bicycle.mass_properties();
+    let (rear, front) = mp.static_wheel_loads(tms.bicycle.wheelbase, tms.bicycle.gravity);
+    eprintln!(
+        "tms static loads: model {:.4} / {:.4} N, lever rule {rear:.4} / {front:.4} N",
+        first.rear_force.normal, first.front_force.normal
+    );
+    assert!(first.rear_force.normal < 0.0);
+    // At rest-like upright start the model's normal forces are the static lever rule plus
+    // the (small) inertial part of the initial motion.
+    assert!(
+        (first.rear_force.normal + first.front_force.normal - (rear + front)).abs()
+            < 0.05 * (rear + front).abs()
+    );
+}
+
+#[test]
+fn analytic_only_runs_can_be_measured_against_the_nonlinear_model() {
+    let s = scene::parse(
+        &benchmark_scene("roll_rate = 0.5", 3.0, ""),
+        "t.toml",
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    let out = run::run(
+        &s,
+        &RunOptions {
+            analytic_only: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(out.engine.is_none() && out.engine_reference.is_err());
+    let w = out.models.iter().find(|m| m.name == "whipple").unwrap();
+    assert!(w.metrics["roll"].relative_rms > 0.01);
+    // The CLI flag does the same as the scene key, and refuses a scene without the model.
+    let o = bin()
+        .args([
+            "run",
+            "benchmark_stable_5ms",
+            "--no-rrd",
+            "--analytic-only",
+            "--reference",
+            "whipple_nonlinear",
+            "--duration",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("against the whipple_nonlinear"), "{text}");
+    let o = bin()
+        .args([
+            "run",
+            "huang_balance",
+            "--no-rrd",
+            "--reference",
+            "whipple_nonlinear",
+            "--duration",
+            "0.1",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

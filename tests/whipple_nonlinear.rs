@@ -537,3 +537,50 @@ fn a_falling_bicycle_stops_with_a_reason_before_the_singular_steer() {
         .fold(0.0, f64::max);
     assert!(drift < 1e-8, "{drift:e}");
 }
+
+#[test]
+fn a_prescribed_steer_history_is_integrated_at_full_order() {
+    // A time-dependent input (a sine steer of 0.01 rad at 1 Hz, 4 m/s): the run converges as
+    // the tolerance shrinks, at the cost of an eighth-order method (a few hundred evaluations
+    // for 1.5 s; a second-order error in the stage times once cost 200,000).
+    let model = benchmark();
+    let w = std::f64::consts::TAU;
+    let sine = |t: f64| SteerSample {
+        angle: 0.01 * (w * t).sin(),
+        rate: 0.01 * w * (w * t).cos(),
+        accel: -0.01 * w * w * (w * t).sin(),
+    };
+    let drive = Drive {
+        steer: SteerDrive::Prescribed {
+            signal: &sine,
+            breaks: None,
+        },
+        rear: RearDrive::Free,
+    };
+    let init = Initial {
+        speed: 4.0,
+        steer_rate: 0.01 * w,
+        ..Default::default()
+    };
+    let run =
+        |tol| simulate::simulate_with_tolerance(&model, &init, drive, 0.001, 1501, tol).unwrap();
+    let (a, b) = (run(1e-10), run(1e-13));
+    let diff = a
+        .samples
+        .iter()
+        .zip(&b.samples)
+        .map(|(p, q)| (p.roll - q.roll).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "prescribed sine steer, 1.5 s: {} evaluations at 1e-10, {} at 1e-13; roll difference {diff:.1e} rad (final roll {:.4} rad)",
+        a.evaluations,
+        b.evaluations,
+        a.samples.last().unwrap().roll
+    );
+    assert!(diff < 1e-8, "{diff:e}");
+    assert!(a.evaluations < 2000, "{}", a.evaluations);
+    // The steer follows the signal exactly and the needed torque is reported.
+    let s = &a.samples[700];
+    assert!((s.steer - sine(0.7).angle).abs() < 1e-15);
+    assert!(s.steer_torque.is_finite() && s.steer_torque != 0.0);
+}

@@ -543,6 +543,44 @@ impl NonlinearWhipple {
         Ok((e, self.contact_forces(&k, ui)))
     }
 
+    /// Everything a sample reports, from one evaluation: the equations of motion, the contact
+    /// forces, the energy (J) and the largest constraint residual (front contact depth, m, and
+    /// both contacts' material-point speeds, m/s).
+    pub fn evaluate_sample(
+        &self,
+        q: &Configuration,
+        independent: [f64; 3],
+        inputs: &Inputs,
+    ) -> Result<(Evaluation, [ContactForce; 2], f64, f64), NonlinearError> {
+        let k = self.kinetics(q, independent);
+        let (e, ui) = self.solve_kinetics(&k, inputs)?;
+        let forces = self.contact_forces(&k, ui);
+        let p = kinematics::points(&self.lengths, &k.frames);
+        let energy = self.energy_of(&k, &p);
+        let residual = [k.motion.rear_contact.0, k.motion.front_contact.0]
+            .iter()
+            .flatten()
+            .fold(p.front_contact.0[2].abs(), |m, v| m.max(v.abs()));
+        Ok((e, forces, energy, residual))
+    }
+
+    fn energy_of(&self, k: &Kinetics, p: &kinematics::Points<f64>) -> f64 {
+        let heights = [
+            -p.rear_body.0[2],
+            -p.rear_hub.0[2],
+            -p.front_assembly.0[2],
+            -p.front_hub.0[2],
+        ];
+        (0..4)
+            .map(|i| {
+                let (w, v) = (k.motion.omega[i], k.motion.velocity[i]);
+                0.5 * self.masses[i] * v.dot(v)
+                    + 0.5 * w.dot(self.inertia_times(&k.frames, i, w))
+                    + self.masses[i] * self.gravity * heights[i]
+            })
+            .sum()
+    }
+
     fn solve_kinetics(
         &self,
         k: &Kinetics,

@@ -208,7 +208,7 @@ impl NonlinearRun {
 }
 
 /// Number of integrated states.
-const N: usize = 10;
+const N: usize = 11;
 type State = SVector<f64, N>;
 // State layout.
 const S_X: usize = 0;
@@ -221,6 +221,12 @@ const S_FW: usize = 6;
 const S_ROLL_RATE: usize = 7;
 const S_RW_RATE: usize = 8;
 const S_STEER_RATE: usize = 9;
+/// Time itself, integrated (`t' = 1`): the system is made autonomous because ode_solvers 0.6.2
+/// evaluates DOP853's 12th stage at `x` instead of `x + h` (its `c12` is 0, Hairer's is 1),
+/// which drops the method to second order for a time-dependent right-hand side (measured: a
+/// prescribed sine steer took 215,000 evaluations for 1.5 s, 25 with this state). The stages'
+/// time state is `x + h sum_j a_ij`, the right stage time.
+const S_TIME: usize = 10;
 
 /// What the right-hand side keeps between calls: the pitch warm start, the last failure and
 /// the number of evaluations.
@@ -291,10 +297,11 @@ impl Ode<'_> {
         })
     }
 
-    fn derivative(&self, t: f64, y: &State) -> Result<State, NonlinearError> {
+    fn derivative(&self, y: &State) -> Result<State, NonlinearError> {
         self.shared
             .evaluations
             .set(self.shared.evaluations.get() + 1);
+        let t = y[S_TIME];
         let (steer, steer_rate, axis) = steer_of(&self.drive, t, y);
         let q = self.configuration(y, steer)?;
         let e = self.model.evaluate(
@@ -316,11 +323,15 @@ impl Ode<'_> {
         d[S_YAW] = r[YAW];
         d[S_ROLL] = r[ROLL];
         d[S_RW] = r[REAR_WHEEL];
-        d[S_STEER] = r[STEER];
+        // A prescribed steer is read from its signal, not from the state: keep those entries
+        // still so they take no part in the step-size control.
+        let prescribed = matches!(self.drive.steer, SteerDrive::Prescribed { .. });
+        d[S_STEER] = if prescribed { 0.0 } else { r[STEER] };
         d[S_FW] = r[FRONT_WHEEL];
         d[S_ROLL_RATE] = a[ROLL];
         d[S_RW_RATE] = a[REAR_WHEEL];
-        d[S_STEER_RATE] = a[STEER];
+        d[S_STEER_RATE] = if prescribed { 0.0 } else { a[STEER] };
+        d[S_TIME] = 1.0;
         Ok(d)
     }
 
@@ -329,9 +340,8 @@ impl Ode<'_> {
         let (steer, steer_rate, axis) = steer_of(&self.drive, t, y);
         let q = self.configuration(y, steer)?;
         let ui = [y[S_ROLL_RATE], y[S_RW_RATE], steer_rate];
-        let (e, forces) = self
-            .model
-            .evaluate_with_forces(&q, ui, &self.inputs(axis))?;
+        let (e, forces, energy, constraint_error) =
+            self.model.evaluate_sample(&q, ui, &self.inputs(axis))?;
         let m = self.model;
         let r = e.rates;
         Ok(NonlinearSample {
@@ -351,15 +361,15 @@ impl Ode<'_> {
             drive_torque: -e.torques[1],
             rear_force: forces[0],
             front_force: forces[1],
-            energy: m.energy(&q, ui),
-            constraint_error: m.constraint_residual(&q, &r),
+            energy,
+            constraint_error,
         })
     }
 }
 
 impl System<f64, State> for Ode<'_> {
-    fn system(&self, t: f64, y: &State, dy: &mut State) {
-        match self.derivative(t, y) {
+    fn system(&self, _t: f64, y: &State, dy: &mut State) {
+        match self.derivative(y) {
             Ok(d) => *dy = d,
             Err(e) => {
                 // A NaN makes the step fail; the integrator shrinks the step and, if the
@@ -442,7 +452,9 @@ pub fn simulate_with_tolerance(
             t1 - t0,
             if segment < n { t1 - t0 } else { 0.0 },
             1_000_000,
-            1000,
+            // No stiffness test: the bicycle is not stiff at these tolerances, and the test's
+            // Lipschitz estimate mistakes a prescribed steer's time dependence for stiffness.
+            u32::MAX,
             OutputType::Dense,
         );
         let result = stepper.integrate();
@@ -572,6 +584,7 @@ fn initial_state(ode: &Ode<'_>, init: &Initial) -> Result<State, NonlinearError>
     y[S_ROLL_RATE] = init.roll_rate;
     y[S_RW_RATE] = rear_rate;
     y[S_STEER_RATE] = steer_rate;
+    y[S_TIME] = 0.0;
     Ok(y)
 }
 
