@@ -286,8 +286,10 @@ pub struct Motion<T> {
     pub front_contact: V3<T>,
 }
 
-/// The motion for speeds `u` (the nine coordinate rates) at a configuration with frames `f`.
-pub fn motion<T: Real>(l: &Lengths, f: &Frames<T>, u: &[T; 9]) -> Motion<T> {
+/// Angular velocities of the rear body, rear wheel, front assembly and front wheel, and the
+/// velocities of the two hubs, for speeds `u`: the chain shared by [`motion`] and
+/// [`contact_velocities`].
+fn chain<T: Real>(l: &Lengths, f: &Frames<T>, u: &[T; 9]) -> ([V3<T>; 4], V3<T>, V3<T>) {
     let n3 = V3([T::zero(), T::zero(), T::one()]);
     let w_b = n3 * u[YAW] + f.a1 * u[ROLL];
     let w_c = w_b + f.b2 * u[PITCH];
@@ -296,35 +298,31 @@ pub fn motion<T: Real>(l: &Lengths, f: &Frames<T>, u: &[T; 9]) -> Motion<T> {
     let w_f = w_e + f.e2 * u[FRONT_WHEEL];
     let v_rc = V3([u[X], u[Y], u[Z]]);
     let v_do = v_rc - w_b.cross(f.b3).scale_f(l.rr);
-    let r_co = f.c1.scale_f(l.l1) + f.c3.scale_f(l.l2);
-    let v_co = v_do + w_c.cross(r_co);
     let r_steer = f.c1.scale_f(l.d1) + f.c3.scale_f(l.d2);
     let v_fo = v_do + w_c.cross(r_steer) + w_e.cross(f.e1.scale_f(l.d3));
+    ([w_c, w_d, w_e, w_f], v_do, v_fo)
+}
+
+/// The motion for speeds `u` (the nine coordinate rates) at a configuration with frames `f`.
+pub fn motion<T: Real>(l: &Lengths, f: &Frames<T>, u: &[T; 9]) -> Motion<T> {
+    let (omega, v_do, v_fo) = chain(l, f, u);
+    let [w_c, w_d, w_e, w_f] = omega;
+    let r_co = f.c1.scale_f(l.l1) + f.c3.scale_f(l.l2);
+    let v_co = v_do + w_c.cross(r_co);
     let r_eo = f.e1.scale_f(l.l3) + f.c3.scale_f(l.l4);
     let v_eo = v_fo + w_e.cross(r_eo);
-    let rear_contact = v_do + w_d.cross(f.b3.scale_f(l.rr));
-    let front_contact = v_fo + w_f.cross(f.front_down.scale_f(l.rf));
     Motion {
-        omega: [w_c, w_d, w_e, w_f],
+        omega,
         velocity: [v_co, v_do, v_eo, v_fo],
-        rear_contact,
-        front_contact,
+        rear_contact: v_do + w_d.cross(f.b3.scale_f(l.rr)),
+        front_contact: v_fo + w_f.cross(f.front_down.scale_f(l.rf)),
     }
 }
 
 /// The two contacts' material-point velocities only (cheaper than [`motion`]), stacked as the
 /// six constraint residuals `[rear; front]`, m/s.
 pub fn contact_velocities<T: Real>(l: &Lengths, f: &Frames<T>, u: &[T; 9]) -> [T; 6] {
-    let n3 = V3([T::zero(), T::zero(), T::one()]);
-    let w_b = n3 * u[YAW] + f.a1 * u[ROLL];
-    let w_c = w_b + f.b2 * u[PITCH];
-    let w_d = w_c + f.b2 * u[REAR_WHEEL];
-    let w_e = w_c + f.c3 * u[STEER];
-    let w_f = w_e + f.e2 * u[FRONT_WHEEL];
-    let v_rc = V3([u[X], u[Y], u[Z]]);
-    let v_do = v_rc - w_b.cross(f.b3).scale_f(l.rr);
-    let r_steer = f.c1.scale_f(l.d1) + f.c3.scale_f(l.d2);
-    let v_fo = v_do + w_c.cross(r_steer) + w_e.cross(f.e1.scale_f(l.d3));
+    let ([_, w_d, _, w_f], v_do, v_fo) = chain(l, f, u);
     let r = v_do + w_d.cross(f.b3.scale_f(l.rr));
     let fr = v_fo + w_f.cross(f.front_down.scale_f(l.rf));
     [r.0[0], r.0[1], r.0[2], fr.0[0], fr.0[1], fr.0[2]]

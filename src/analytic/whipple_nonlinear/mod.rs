@@ -34,7 +34,7 @@ pub mod kinematics;
 pub mod simulate;
 
 use crate::bicycle::Bicycle;
-use kinematics::{Frames, Lengths, Motion, Real, DEPENDENT, INDEPENDENT, V3};
+use kinematics::{Frames, Lengths, Motion, DEPENDENT, INDEPENDENT, V3};
 use num_dual::Dual64;
 
 pub use simulate::{Drive, NonlinearRun, NonlinearSample, RearDrive, RunStop, SteerDrive};
@@ -725,25 +725,9 @@ impl NonlinearWhipple {
 
     /// Kinetic plus gravitational potential energy (zero at the rear contact's height), J.
     pub fn energy(&self, q: &Configuration, independent: [f64; 3]) -> f64 {
-        let l = &self.lengths;
-        let f = kinematics::frames(q.yaw, q.roll, q.pitch, q.steer);
-        let (_, b_dep, _) = self.constraint_solve(&f);
-        let m = kinematics::motion(l, &f, &full_rates(&b_dep, independent));
-        let p = kinematics::points(l, &f);
-        let heights = [
-            -p.rear_body.0[2],
-            -p.rear_hub.0[2],
-            -p.front_assembly.0[2],
-            -p.front_hub.0[2],
-        ];
-        (0..4)
-            .map(|i| {
-                let w = m.omega[i];
-                0.5 * self.masses[i] * m.velocity[i].dot(m.velocity[i])
-                    + 0.5 * w.dot(self.inertia_times(&f, i, w))
-                    + self.masses[i] * self.gravity * heights[i]
-            })
-            .sum()
+        let k = self.kinetics(q, independent);
+        let p = kinematics::points(&self.lengths, &k.frames);
+        self.energy_of(&k, &p)
     }
 }
 
@@ -758,7 +742,3 @@ fn full_rates(b_dep: &[[f64; 3]; 6], ui: [f64; 3]) -> [f64; 9] {
     }
     u
 }
-
-/// Allow generic use of [`Real`] in doc links.
-#[allow(dead_code)]
-fn _real_is_used<T: Real>(_: T) {}
