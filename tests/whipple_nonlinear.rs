@@ -584,3 +584,58 @@ fn a_prescribed_steer_history_is_integrated_at_full_order() {
     assert!((s.steer - sine(0.7).angle).abs() < 1e-15);
     assert!(s.steer_torque.is_finite() && s.steer_torque != 0.0);
 }
+
+#[test]
+fn the_torques_it_returns_do_the_work_its_energy_gains() {
+    // Prescribed sine steer with the rear wheel at constant spin: the model returns the steer
+    // and drive torques the motion needs. Their power, integrated, must equal the energy change
+    // (the constraint forces do no work).
+    let model = benchmark();
+    let w = std::f64::consts::TAU;
+    let sine = |t: f64| SteerSample {
+        angle: 0.02 * (w * t).sin(),
+        rate: 0.02 * w * (w * t).cos(),
+        accel: -0.02 * w * w * (w * t).sin(),
+    };
+    let drive = Drive {
+        steer: SteerDrive::Prescribed {
+            signal: &sine,
+            breaks: None,
+        },
+        rear: RearDrive::ConstantSpeed,
+    };
+    let init = Initial {
+        speed: 5.0,
+        steer_rate: 0.02 * w,
+        ..Default::default()
+    };
+    let dt = 0.0005;
+    // With the steer prescribed the bicycle cannot balance: 1 s, before it leans far.
+    let run = simulate::simulate(&model, &init, drive, dt, 2001).unwrap();
+    assert!(run.stop.is_none(), "{:?}", run.stop);
+    let power = |s: &simulate::NonlinearSample| {
+        s.steer_torque * s.steer_rate + s.drive_torque * s.rear_wheel_rate
+    };
+    let mut work = 0.0;
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    for p in run.samples.windows(2) {
+        work += 0.5 * dt * (power(&p[0]) + power(&p[1]));
+        let gained = p[1].energy - run.samples[0].energy;
+        worst = worst.max((gained - work).abs());
+        scale = scale.max(gained.abs());
+    }
+    let rate0 = run.samples[0].rear_wheel_rate;
+    let drift = run
+        .samples
+        .iter()
+        .map(|s| (s.rear_wheel_rate - rate0).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "power balance over 1 s: energy change up to {scale:.3e} J, |change - work| <= {worst:.1e} J; rear wheel rate held to {drift:.1e} rad/s"
+    );
+    assert!(scale > 0.01, "the test must move energy: {scale}");
+    // The trapezoidal rule's error at 0.5 ms is about 1e-5 J here.
+    assert!(worst < 3e-5, "{worst:e}");
+    assert!(drift < 1e-12);
+}
