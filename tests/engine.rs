@@ -576,3 +576,47 @@ fn weave_and_capsize_speeds_match_meijaard() {
     assert!((vw - vw0).abs() / vw0 < 0.005);
     assert!((vc - vc0).abs() / vc0 < 0.01);
 }
+
+#[test]
+fn the_reported_energy_at_t0_is_the_exact_energy_of_the_initial_state() {
+    // Before the fix the t = 0 energy left out 0.735 roll_rate^2 J (the multibody's body
+    // jacobians put each link's mass centre at its origin until rapier's first step computed
+    // the mass properties). The exact nonlinear model's energy of the same state is the
+    // independent reference; from the first step on the two agreed already.
+    use bikecheck::analytic::whipple_nonlinear::simulate::{self, Initial};
+    use bikecheck::analytic::whipple_nonlinear::{Drive, NonlinearWhipple, RearDrive, SteerDrive};
+    let b = presets::benchmark();
+    let model = NonlinearWhipple::from_bicycle(&b).unwrap();
+    let free = Drive {
+        steer: SteerDrive::Free,
+        rear: RearDrive::Free,
+    };
+    for (roll_rate, steer_rate, roll) in [(0.5, 0.0, 0.0), (1.0, 0.3, 0.1), (0.0, -0.5, 0.0)] {
+        let e = Engine::new(
+            &b,
+            &EngineSettings::default(),
+            &InitialState {
+                speed: 5.0,
+                roll,
+                roll_rate,
+                steer_rate,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let init = Initial {
+            speed: 5.0,
+            roll,
+            roll_rate,
+            steer_rate,
+            ..Default::default()
+        };
+        let exact = simulate::simulate(&model, &init, free, 0.001, 1)
+            .unwrap()
+            .samples[0]
+            .energy;
+        let got = e.state().energy;
+        eprintln!("t = 0 energy, roll rate {roll_rate}, steer rate {steer_rate}, roll {roll}: engine {got:.9} J, exact {exact:.9} J");
+        assert!((got - exact).abs() < 1e-9 * exact.abs(), "{got} vs {exact}");
+    }
+}

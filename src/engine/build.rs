@@ -552,6 +552,18 @@ pub(crate) fn build(
         steer: dof_of(mb, links[FRONT_FRAME])?,
         front_spin: dof_of(mb, links[FRONT_WHEEL])?,
     };
+    // The multibody's body jacobians use each body's mass centre (`local_mprops`), which
+    // rapier otherwise computes only at the first step: without this, the velocities read at
+    // t = 0 (and so the reported initial energy) put every link's mass centre at its origin.
+    for h in bodies {
+        if let Some(rb) = world.bodies.get_mut(h) {
+            rb.recompute_mass_properties_from_colliders(&world.colliders);
+        }
+    }
+    let mb = world
+        .multibody_joints
+        .get_multibody_mut(multibody)
+        .ok_or_else(|| fail("multibody"))?;
     // Take the root pose from the rear frame body, then set the steer joint coordinate.
     mb.forward_kinematics(&world.bodies, true);
     let mut disp = vec![0.0; mb.ndofs()];
