@@ -159,6 +159,7 @@ pub fn engine(
     let settings = EngineSettings {
         dt,
         substeps: sc.engine.substeps,
+        stabilization_iterations: sc.engine.stabilization_iterations,
         friction: sc.engine.friction,
         tyre_crown_radius: sc.engine.tyre_crown_radius,
         contact: sc.engine.contact.softness(),

@@ -246,6 +246,10 @@ pub struct EngineSpec {
     /// Solver substeps per step.
     #[serde(default = "default_substeps")]
     pub substeps: usize,
+    /// Iterations of rapier's stabilization pass per substep (default 2; see
+    /// [`crate::engine::EngineSettings::stabilization_iterations`]).
+    #[serde(default = "default_stabilization_iterations")]
+    pub stabilization_iterations: usize,
     /// Coulomb friction coefficient between tyres and ground.
     #[serde(default = "default_friction")]
     pub friction: f64,
@@ -282,6 +286,10 @@ impl ContactSpec {
     }
 }
 
+fn default_stabilization_iterations() -> usize {
+    crate::engine::EngineSettings::default().stabilization_iterations
+}
+
 fn default_substeps() -> usize {
     4
 }
@@ -293,6 +301,7 @@ impl Default for EngineSpec {
     fn default() -> Self {
         EngineSpec {
             substeps: 4,
+            stabilization_iterations: default_stabilization_iterations(),
             friction: 1.0,
             tyre_crown_radius: 0.0,
             contact: ContactSpec::default(),
@@ -912,6 +921,13 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
     let e = &sc.engine;
     if e.substeps == 0 || e.substeps > 64 {
         return Err(s.invalid("engine.substeps", e.substeps, "1 to 64 substeps"));
+    }
+    if e.stabilization_iterations == 0 || e.stabilization_iterations > 100 {
+        return Err(s.invalid(
+            "engine.stabilization_iterations",
+            e.stabilization_iterations,
+            "1 to 100 iterations",
+        ));
     }
     if !(e.friction.is_finite() && e.friction >= 0.0) {
         return Err(s.invalid("engine.friction", e.friction, "a friction coefficient >= 0"));

@@ -97,9 +97,11 @@ fn whipple_agrees_with_the_engine_where_it_should() {
 /// bicycle with its steer prescribed is an inverted pendulum (roll pole about +3.1 1/s), so a
 /// single prediction over 10 s amplifies any mismatch by e^31: the one-shot replay error is
 /// astronomical for every model, Whipple included, and says nothing about the models.
-/// Restarted from the engine's state every second (models.replay_horizon = 1), Whipple
-/// predicts the engine's roll within 3 % relative RMS, and the error grows with the horizon
-/// at about the rate of the unstable pole.
+/// Restarted from the engine's state every second (models.replay_horizon = 1), the error
+/// grows with the horizon at about the rate of the unstable pole. Against the exact nonlinear
+/// model fed the same steer, Whipple's prediction is within 1 % at 1 s (measured 0.49 %): the
+/// 3.1 % it shows against the engine is mostly the engine's own error (2.65 %), amplified
+/// by the same pole.
 #[test]
 fn replay_in_the_default_scene_restarted_every_second() {
     let base = scene::EMBEDDED[0].1.replace(
@@ -114,7 +116,27 @@ fn replay_in_the_default_scene_restarted_every_second() {
         "whipple replay roll relative RMS: horizon 0.5 s {e05:.4}, 1 s {e1:.4}, 2 s {e2:.4}, \
          10 s (one shot) {one_shot:.3e}"
     );
-    assert!(e1 < 0.03, "1 s horizon: {e1}");
+    assert!(e1 < 0.04, "1 s horizon: {e1}");
+    let exact = |h: f64| {
+        let text = base.replace("HORIZON", &h.to_string()).replace(
+            "drive = \"replay\"",
+            "drive = \"replay\"\nreference = \"whipple_nonlinear\"",
+        );
+        let s = scene::parse(&text, "test.toml", std::path::Path::new(".")).unwrap();
+        let out = run::run(&s, &RunOptions::default()).unwrap();
+        let w = out
+            .models
+            .iter()
+            .find(|m| m.name == "whipple")
+            .unwrap()
+            .metrics["roll"]
+            .relative_rms;
+        (w, out.engine_reference.unwrap().states["roll"].relative_rms)
+    };
+    let (w1, engine1) = exact(1.0);
+    eprintln!("1 s horizon: whipple against whipple_nonlinear {w1:.4}, the engine's own error {engine1:.4}");
+    assert!(w1 < 0.01 && w1 < 0.5 * e1, "{w1} vs {e1}");
+    assert!(engine1 < 0.04, "{engine1}");
     assert!(
         e05 < e1 && e1 < e2 && e2 < one_shot,
         "{e05} {e1} {e2} {one_shot}"
@@ -562,14 +584,23 @@ fn the_engines_own_error_and_the_small_angle_error_are_told_apart() {
         .unwrap()
         .metrics["roll"]
         .relative_rms;
+    // With rapier's single stabilization iteration (the engine before this was found) the
+    // same kicked run is 26.0 % off, as measured independently.
+    let old = run(benchmark_scene(
+        "roll_rate = 0.5",
+        10.0,
+        "[engine]\nstabilization_iterations = 1\n",
+    ));
+    let engine_old = old.engine_reference.as_ref().unwrap().states["roll"].relative_rms;
     eprintln!(
-        "kick 0.5 rad/s, 10 s: engine {:.2} %, linear {:.2} %; lean 0.3 rad, 5 s: engine {:.2} %, linear {:.2} % (all against whipple_nonlinear)",
-        100.0 * engine, 100.0 * linear, 100.0 * engine_l, 100.0 * linear_l
+        "kick 0.5 rad/s, 10 s: engine {:.2} % (with 1 stabilization iteration {:.2} %), linear {:.2} %; lean 0.3 rad, 5 s: engine {:.2} %, linear {:.2} % (all against whipple_nonlinear)",
+        100.0 * engine, 100.0 * engine_old, 100.0 * linear, 100.0 * engine_l, 100.0 * linear_l
     );
     for (got, want) in [
-        (engine, 0.260),
+        (engine, 0.0106),
+        (engine_old, 0.260),
         (linear, 0.107),
-        (engine_l, 0.010),
+        (engine_l, 0.0085),
         (linear_l, 0.59),
     ] {
         assert!((got - want).abs() < 0.03 * want, "{got} vs {want}");

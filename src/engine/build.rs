@@ -151,6 +151,13 @@ pub(crate) fn check_settings(b: &Bicycle, s: &EngineSettings) -> Result<(), Engi
     if s.substeps == 0 || s.substeps > 1000 {
         return Err(bad("substeps", s.substeps as f64, "1 to 1000 substeps"));
     }
+    if s.stabilization_iterations == 0 || s.stabilization_iterations > 100 {
+        return Err(bad(
+            "stabilization_iterations",
+            s.stabilization_iterations as f64,
+            "1 to 100 iterations",
+        ));
+    }
     if !(s.friction.is_finite() && s.friction >= 0.0) {
         return Err(bad("friction", s.friction, "a Coulomb coefficient >= 0"));
     }
@@ -443,6 +450,10 @@ pub(crate) fn build(
     }
     // Let divergence show as non-finite numbers instead of being clamped at 400 m/s.
     ip.normalized_max_linear_velocity = f64::MAX;
+    // rapier's relax pass after each substep: with its default single iteration the coupled
+    // contact and joint velocity constraints are left unconverged, which shows as lateral
+    // tyre creep and a spurious slow lean mode (see `EngineSettings::stabilization_iterations`).
+    ip.num_internal_stabilization_iterations = s.stabilization_iterations;
 
     // Rapier frames: the rear frame's origin is the rear body's mass centre, because rapier
     // integrates a free multibody root's origin with its mass-centre velocity (the root link

@@ -42,6 +42,17 @@ pub struct EngineSettings {
     pub dt: f64,
     /// rapier solver substeps per step (default 4).
     pub substeps: usize,
+    /// Iterations of rapier's stabilization (relax) pass per substep (rapier's
+    /// `num_internal_stabilization_iterations`; rapier's default is 1, bikecheck's 2).
+    ///
+    /// Measured against the exact nonlinear Whipple model (benchmark bicycle, 5 m/s, 0.5 rad/s
+    /// roll-rate kick, free steer, 10 s, 1 ms x 4 substeps): with 1 iteration the roll is
+    /// 26 % off (RMS difference over RMS) and the tyres creep sideways at 4.5 mm/s RMS; with 2
+    /// the roll is 1.06 % off and the creep 0.7 mm/s, at the same cost; more iterations change
+    /// nothing further. One iteration leaves the coupled velocity constraints of both contacts
+    /// and the three joints unconverged after each substep, and the residual slip acts like a
+    /// tyre with side slip.
+    pub stabilization_iterations: usize,
     /// Coulomb friction coefficient between tyre and ground (default 1.0).
     pub friction: f64,
     /// Crown radius rho of a toroidal tyre, m (default 0 = knife edge). The wheel radius stays
@@ -76,6 +87,7 @@ impl Default for EngineSettings {
         EngineSettings {
             dt: 1e-3,
             substeps: 4,
+            stabilization_iterations: 2,
             friction: 1.0,
             tyre_crown_radius: 0.0,
             contact: ContactSoftness::RapierDefault,

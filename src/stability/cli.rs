@@ -34,6 +34,10 @@ pub struct StabilityArgs {
     /// rapier solver substeps per engine step.
     #[arg(long, default_value_t = StudySettings::default().substeps)]
     pub substeps: usize,
+    /// Iterations of rapier's stabilization (relax) pass per substep; rapier's own default is
+    /// 1, which leaves the tyres creeping sideways (see the README).
+    #[arg(long, default_value_t = StudySettings::default().stabilization_iterations, value_name = "N")]
+    pub stabilization_iterations: usize,
     /// Tyre-ground contact compliance: `step-tied` (stiffness tied to the step, so the engine
     /// converges to the theory's rigid rolling contact as dt -> 0) or `rapier` (rapier's
     /// default 60 Hz soft contact, which stays compliant as dt -> 0).
@@ -112,6 +116,7 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
     let st = StudySettings {
         dt: args.dt,
         substeps: args.substeps,
+        stabilization_iterations: args.stabilization_iterations,
         contact: args.contact.softness(),
         kick: args.kick,
         window: args.window,

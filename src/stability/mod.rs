@@ -44,6 +44,9 @@ pub struct StudySettings {
     pub dt: f64,
     /// rapier solver substeps per step.
     pub substeps: usize,
+    /// Iterations of rapier's stabilization pass per substep
+    /// ([`EngineSettings::stabilization_iterations`]).
+    pub stabilization_iterations: usize,
     /// Tyre-ground contact compliance (default: step-tied, so that the engine converges to
     /// the rigid rolling contact of the theory as dt -> 0).
     pub contact: ContactSoftness,
@@ -73,6 +76,7 @@ impl Default for StudySettings {
         StudySettings {
             dt: 1.25e-4,
             substeps: 4,
+            stabilization_iterations: EngineSettings::default().stabilization_iterations,
             contact: ContactSoftness::STEP_TIED,
             kick: 0.001,
             skip: 0.05,
@@ -102,6 +106,13 @@ impl StudySettings {
         }
         if self.substeps == 0 {
             return bad("substeps (--substeps)", 0.0, "at least 1");
+        }
+        if self.stabilization_iterations == 0 || self.stabilization_iterations > 100 {
+            return bad(
+                "stabilization iterations (--stabilization-iterations)",
+                self.stabilization_iterations as f64,
+                "1 to 100",
+            );
         }
         if !(self.kick.is_finite() && self.kick != 0.0 && self.kick.abs() <= 0.05) {
             return bad("kick (rad/s, --kick)", self.kick, "0 < |kick| <= 0.05");
@@ -260,6 +271,7 @@ pub fn identify_at(
     let settings = EngineSettings {
         dt: st.dt,
         substeps: st.substeps,
+        stabilization_iterations: st.stabilization_iterations,
         contact: st.contact,
         drive: Drive::Free,
         ..Default::default()
