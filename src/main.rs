@@ -55,9 +55,19 @@ enum Command {
         /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides.
         #[arg(long, default_value = "benchmark")]
         bicycle: String,
-        /// Print JSON.
+        /// Print JSON: `bicycle` (name), `parameters` by Meijaard key (`IHxx`, `IRyy`, ...),
+        /// `warnings`, `ignored` (a file's unused keys) and the derived quantities.
         #[arg(long)]
         json: bool,
+        /// Write the bicycle as a BicycleParameters `*Benchmark.txt` file (`-` = stdout).
+        #[arg(long, value_name = "FILE.txt")]
+        export_benchmark: Option<PathBuf>,
+        /// Write the bicycle as a MuJoCo MJCF model of the same four bodies (`-` = stdout).
+        #[arg(long, value_name = "FILE.xml")]
+        export_mjcf: Option<PathBuf>,
+        /// With --export-mjcf: add a keyframe `rolling`, upright at this forward speed, m/s.
+        #[arg(long, value_name = "V", requires = "export_mjcf")]
+        mjcf_speed: Option<f64>,
     },
     /// List the embedded scenes with a one-line description each.
     Scenes,
@@ -142,15 +152,79 @@ fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>
     Ok(())
 }
 
-fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
-    let b = bikecheck::scene::resolve_bicycle_spec(bicycle)?;
-    b.validate()?;
+/// Where `bikecheck bicycle` writes its exports.
+struct Exports {
+    benchmark: Option<PathBuf>,
+    mjcf: Option<PathBuf>,
+    mjcf_speed: Option<f64>,
+}
+
+fn is_stdout(p: &std::path::Path) -> bool {
+    p.as_os_str() == "-"
+}
+
+fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
+    use bikecheck::bicycle::{mjcf, params_file, PARAMETER_KEYS};
+    let b = bikecheck::scene::resolve_bicycle_spec(spec)?;
+    let warnings = b.check()?;
+    // A parameter file's keys that the benchmark model does not use.
+    let ignored = if presets::by_name(spec).is_none()
+        && !spec.starts_with("scene:")
+        && std::path::Path::new(spec).exists()
+    {
+        params_file::load(std::path::Path::new(spec))?.ignored
+    } else {
+        Vec::new()
+    };
+    let outputs = [&exports.benchmark, &exports.mjcf];
+    let to_stdout = outputs.into_iter().flatten().filter(|p| is_stdout(p)).count();
+    if to_stdout > 1 {
+        anyhow::bail!("--export-benchmark - and --export-mjcf -: only one export can go to stdout");
+    }
+    for p in outputs.into_iter().flatten().filter(|p| !is_stdout(p)) {
+        report::check_writable(p)
+            .with_context(|| format!("{}: cannot write there", p.display()))?;
+    }
+    let mut written = Vec::new();
+    if let Some(p) = &exports.benchmark {
+        written.push((p.clone(), params_file::to_text(&b), "BicycleParameters file"));
+    }
+    if let Some(p) = &exports.mjcf {
+        let options = mjcf::MjcfOptions {
+            speed: exports.mjcf_speed,
+            ..Default::default()
+        };
+        let xml = mjcf::to_mjcf(&b, &options).with_context(|| format!("--export-mjcf {}", p.display()))?;
+        written.push((p.clone(), xml, "MuJoCo MJCF model"));
+    }
+    for (p, text, what) in &written {
+        if is_stdout(p) {
+            bikecheck::out!("{text}");
+        } else {
+            report::write_atomic(p, text.as_bytes())
+                .with_context(|| format!("{}: cannot write", p.display()))?;
+            eprintln!("wrote {what} {}", p.display());
+        }
+    }
+    if to_stdout > 0 {
+        return Ok(());
+    }
     let reductions = run::reductions_text(&b, Default::default())?;
     if json {
         let mp = b.mass_properties();
         let huang = |r| bikecheck::analytic::huang::HuangParameters::from_bicycle(&b, r).ok();
+        let parameters: serde_json::Map<String, serde_json::Value> = PARAMETER_KEYS
+            .iter()
+            .map(|k| (k.to_string(), serde_json::json!(b.get(k).expect("every key"))))
+            .collect();
         let v = serde_json::json!({
-            "bicycle": b,
+            "bicycle": b.name,
+            "parameters": parameters,
+            "warnings": warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+            "ignored": ignored
+                .iter()
+                .map(|k| serde_json::json!({"key": k.key, "line": k.line, "reason": k.reason}))
+                .collect::<Vec<_>>(),
             "mass_properties": mp,
             "huang": {
                 "contact_line": huang(bikecheck::analytic::huang::InertiaReading::ContactLine),
@@ -167,6 +241,12 @@ fn cmd_bicycle(bicycle: &str, json: bool) -> Result<()> {
         bikecheck::out!("{b}");
         if let Some(d) = presets::describe(&b.name) {
             bikecheck::outln!("  ({d})");
+        }
+        for w in &warnings {
+            bikecheck::outln!("  warning: {w}");
+        }
+        for k in &ignored {
+            bikecheck::outln!("  ignored: {} (line {}): {}", k.key, k.line, k.reason);
         }
         bikecheck::out!("{reductions}");
     }
@@ -286,7 +366,22 @@ fn main() {
             json,
             plot,
         }) => cmd_eigen(&bicycle, &speeds, json, plot).map(|_| 0),
-        Some(Command::Bicycle { bicycle, json }) => cmd_bicycle(&bicycle, json).map(|_| 0),
+        Some(Command::Bicycle {
+            bicycle,
+            json,
+            export_benchmark,
+            export_mjcf,
+            mjcf_speed,
+        }) => cmd_bicycle(
+            &bicycle,
+            json,
+            Exports {
+                benchmark: export_benchmark,
+                mjcf: export_mjcf,
+                mjcf_speed,
+            },
+        )
+        .map(|_| 0),
         Some(Command::Scenes) => cmd_scenes().map(|_| 0),
         Some(Command::Stability(a)) => bikecheck::stability::run_command(a).map(|_| 0),
         Some(Command::Sweep(a)) => bikecheck::sweep::cmd_sweep(a),

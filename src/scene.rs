@@ -661,17 +661,17 @@ fn resolve_bicycle(
             } else {
                 base.join(file)
             };
-            params_file::load(&path)
-                .map_err(|e| {
-                    invalid(
-                        text,
-                        origin,
-                        "bicycle.file",
-                        format!("\"{}\"", file.display()),
-                        e.to_string(),
-                    )
-                })?
-                .bicycle
+            let f = params_file::load(&path).map_err(|e| {
+                invalid(
+                    text,
+                    origin,
+                    "bicycle.file",
+                    format!("\"{}\"", file.display()),
+                    e.to_string(),
+                )
+            })?;
+            params_file::note_ignored_once(&f, &path.display().to_string());
+            f.bicycle
         }
         _ => {
             return Err(invalid(
@@ -694,7 +694,7 @@ fn resolve_bicycle(
             )
         })?;
     }
-    bicycle.validate().map_err(|e| match &e {
+    let warnings = bicycle.check().map_err(|e| match &e {
         crate::bicycle::ParameterError::Invalid { field, value, .. } => {
             let key = field.split_whitespace().next().unwrap_or(field);
             let line = locate_key(text, &format!("bicycle.overrides.{key}"))
@@ -711,6 +711,7 @@ fn resolve_bicycle(
         }
         other => invalid(text, origin, "bicycle", "", other.to_string()),
     })?;
+    crate::bicycle::warn_once(&warnings);
     Ok(bicycle)
 }
 

@@ -14,11 +14,18 @@
 //! clockwise).
 //!
 //! Submodules: [`presets`] (named parameter sets with their sources), [`params_file`]
-//! (BicycleParameters `*Benchmark.txt` import), [`derived`] (mass, mass centre, inertia about
-//! the rear contact line).
+//! (BicycleParameters `*Benchmark.txt` and YAML import, `*Benchmark.txt` export), [`mjcf`]
+//! (MuJoCo MJCF export), [`derived`] (mass, mass centre, inertia about the rear contact line).
+//!
+//! Validation comes in two strengths: [`Bicycle::check`] refuses impossible values (negative
+//! mass, NaN, a tensor that is not positive semi-definite, ...) and turns a measured inertia
+//! whose principal moments break the triangle inequality into an [`InertiaWarning`]; the
+//! analytic models use it. [`Bicycle::validate`] also refuses such an inertia: the engine uses
+//! it, since a rigid body of a physics engine must be physically realisable.
 
 pub mod derived;
 pub mod geometry;
+pub mod mjcf;
 pub mod params_file;
 pub mod presets;
 
@@ -226,13 +233,40 @@ impl Bicycle {
         Ok(())
     }
 
-    /// Check every parameter; the first failure names the field, its value and what is
-    /// allowed.
+    /// Check every parameter for a physical body, as the engine needs it; the first failure
+    /// names the field, its value and what is allowed.
     ///
-    /// Rules: finite numbers only; masses >= 0 with a positive total; radii >= 0; w > 0;
-    /// |lambda| < pi/2; g > 0; every inertia tensor positive semi-definite with principal
-    /// moments obeying the triangle inequality (a physically realisable body).
+    /// Rules: those of [`Bicycle::check`], and every inertia tensor's principal moments obey
+    /// the triangle inequality (a physically realisable rigid body). A measured inertia that
+    /// breaks it, which [`Bicycle::check`] turns into an [`InertiaWarning`], is an error here.
     pub fn validate(&self) -> Result<(), ParameterError> {
+        let warnings = self.check()?;
+        match warnings.first() {
+            None => Ok(()),
+            Some(w) => Err(ParameterError::Invalid {
+                bicycle: self.name.clone(),
+                field: w.label(),
+                value: self.get(w.key)?,
+                allowed: format!(
+                    "principal moments that obey the triangle inequality, as those of every \
+                     physical rigid body do (here {}; the analytic models accept it with a warning)",
+                    w.shortfall_text()
+                ),
+            }),
+        }
+    }
+
+    /// Check every parameter for the models that need no physical body (the analytic ones):
+    /// impossible values are errors, a measured inertia outside the triangle inequality is a
+    /// warning.
+    ///
+    /// Errors (the first failure names the field, its value and what is allowed): a value that
+    /// is not finite; a mass < 0 or a total mass <= 0; a radius < 0; w <= 0; |lambda| >= pi/2;
+    /// g <= 0; an inertia tensor that is not positive semi-definite (a negative principal
+    /// moment). Warnings: every tensor whose largest principal moment exceeds the sum of the
+    /// other two by more than 1e-9 of itself, one [`InertiaWarning`] a body, in the order
+    /// rear wheel, rear body, front assembly, front wheel.
+    pub fn check(&self) -> Result<Vec<InertiaWarning>, ParameterError> {
         let bad = |field: &str, value: f64, allowed: &str| ParameterError::Invalid {
             bicycle: self.name.clone(),
             field: field.to_string(),
@@ -277,19 +311,69 @@ impl Bicycle {
         if self.gravity <= 0.0 {
             return Err(bad("g", self.gravity, "g > 0 m/s^2"));
         }
-        let tensors = [
-            ("IRxx", wheel_tensor(&self.rear_wheel), ["IRxx", "IRyy"]),
-            ("IBxx", body_tensor(&self.rear_body), ["IBxx", "IBxz"]),
-            ("IHxx", body_tensor(&self.front_assembly), ["IHxx", "IHxz"]),
-            ("IFxx", wheel_tensor(&self.front_wheel), ["IFxx", "IFyy"]),
-        ];
-        for (field, tensor, keys) in tensors {
-            if let Err(why) = check_realisable(&tensor) {
-                let label = format!("{} (inertia tensor with {})", field, keys.join(", "));
-                return Err(bad(&label, self.get(field)?, &why));
+        let mut warnings = Vec::new();
+        for (body, tensor) in self.tensors() {
+            let p = principal_moments(&tensor);
+            let tol = 1e-9 * p[2].abs().max(1e-300);
+            if p[0] < -tol {
+                return Err(bad(
+                    &format!("{} (inertia tensor with {})", body.key, body.keys.join(", ")),
+                    self.get(body.key)?,
+                    &format!(
+                        "a positive semi-definite inertia tensor (its smallest principal moment is {:.6e} kg m^2)",
+                        p[0]
+                    ),
+                ));
+            }
+            if p[0] + p[1] < p[2] - tol {
+                warnings.push(InertiaWarning {
+                    bicycle: self.name.clone(),
+                    body: body.name,
+                    key: body.key,
+                    keys: body.keys,
+                    principal: p,
+                });
             }
         }
-        Ok(())
+        Ok(warnings)
+    }
+
+    /// The four inertia tensors with the body they belong to, benchmark axes.
+    fn tensors(&self) -> [(BodyKeys, [[f64; 3]; 3]); 4] {
+        [
+            (
+                BodyKeys {
+                    name: "rear wheel",
+                    key: "IRxx",
+                    keys: &["IRxx", "IRyy"],
+                },
+                wheel_tensor(&self.rear_wheel),
+            ),
+            (
+                BodyKeys {
+                    name: "rear body",
+                    key: "IBxx",
+                    keys: &["IBxx", "IByy", "IBzz", "IBxz"],
+                },
+                body_tensor(&self.rear_body),
+            ),
+            (
+                BodyKeys {
+                    name: "front assembly",
+                    key: "IHxx",
+                    keys: &["IHxx", "IHyy", "IHzz", "IHxz"],
+                },
+                body_tensor(&self.front_assembly),
+            ),
+            (
+                BodyKeys {
+                    name: "front wheel",
+                    key: "IFxx",
+                    keys: &["IFxx", "IFyy"],
+                },
+                wheel_tensor(&self.front_wheel),
+            ),
+        ]
     }
 
     /// Total mass and mass centre; see [`derived::MassProperties`].
@@ -321,25 +405,103 @@ pub fn principal_moments(t: &[[f64; 3]; 3]) -> [f64; 3] {
     v
 }
 
-/// A tensor is realisable by a body when its principal moments are >= 0 and each is at most
-/// the sum of the other two (mass is never negative and lies at real distances).
-fn check_realisable(t: &[[f64; 3]; 3]) -> Result<(), String> {
-    let p = principal_moments(t);
-    let scale = p[2].abs().max(1e-300);
-    let tol = 1e-9 * scale;
-    if p[0] < -tol {
-        return Err(format!(
-            "a positive semi-definite inertia tensor (its smallest principal moment is {:.6e} kg m^2)",
-            p[0]
-        ));
+/// Which parameters make up one body's inertia tensor.
+struct BodyKeys {
+    name: &'static str,
+    key: &'static str,
+    keys: &'static [&'static str],
+}
+
+/// A measured inertia tensor whose principal moments break the triangle inequality (the
+/// largest exceeds the sum of the other two): no rigid body has it, but measurement error
+/// produces it, and the analytic models use it as given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InertiaWarning {
+    /// Name of the bicycle.
+    pub bicycle: String,
+    /// The body: `rear wheel`, `rear body`, `front assembly` or `front wheel`.
+    pub body: &'static str,
+    /// The body's first inertia key (`IRxx`, `IBxx`, `IHxx`, `IFxx`).
+    pub key: &'static str,
+    /// Every key of the tensor.
+    pub keys: &'static [&'static str],
+    /// Principal moments, ascending, kg m^2.
+    pub principal: [f64; 3],
+}
+
+impl InertiaWarning {
+    /// By how much the largest principal moment exceeds the sum of the other two, kg m^2.
+    pub fn shortfall(&self) -> f64 {
+        let p = self.principal;
+        p[2] - (p[0] + p[1])
     }
-    if p[0] + p[1] < p[2] - tol {
-        return Err(format!(
-            "principal moments that obey the triangle inequality (here {:.6e} + {:.6e} < {:.6e} kg m^2)",
-            p[0], p[1], p[2]
-        ));
+
+    /// The shortfall relative to the largest principal moment.
+    pub fn relative_shortfall(&self) -> f64 {
+        self.shortfall() / self.principal[2]
     }
-    Ok(())
+
+    /// `IBxx (inertia tensor with IBxx, IByy, IBzz, IBxz)`: the field label of messages.
+    pub fn label(&self) -> String {
+        format!("{} (inertia tensor with {})", self.key, self.keys.join(", "))
+    }
+
+    /// `0.4810 + 0.8060 < 1.316 kg m^2, short by 0.02900 kg m^2 = 2.204 % of the largest`.
+    pub fn shortfall_text(&self) -> String {
+        let p = self.principal;
+        format!(
+            "{} + {} < {} kg m^2, short by {} kg m^2 = {:.3} % of the largest",
+            sig4(p[0]),
+            sig4(p[1]),
+            sig4(p[2]),
+            sig4(self.shortfall()),
+            100.0 * self.relative_shortfall()
+        )
+    }
+}
+
+impl fmt::Display for InertiaWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "bicycle '{}': the {} inertia ({}) breaks the triangle inequality: principal moments {}; the analytic \
+             models use it as given, the engine and the MuJoCo export refuse it",
+            self.bicycle,
+            self.body,
+            self.keys.join(", "),
+            self.shortfall_text()
+        )
+    }
+}
+
+/// `x` with 4 significant digits, plain between 1e-3 and 1e4, else in exponent form.
+fn sig4(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || !(1e-3..1e4).contains(&a) {
+        return format!("{x:.3e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// Print each warning to stderr as `warning: ...`, once per process: the same bicycle resolved
+/// again (a scene loaded twice, a sweep's cases) does not repeat it.
+pub fn warn_once(warnings: &[InertiaWarning]) {
+    for w in warnings {
+        print_once("warning", &w.to_string());
+    }
+}
+
+/// Print `prefix: text` to stderr unless this process printed it already.
+pub fn print_once(prefix: &str, text: &str) {
+    use std::collections::HashSet;
+    use std::sync::Mutex;
+    static SHOWN: Mutex<Option<HashSet<String>>> = Mutex::new(None);
+    let mut shown = SHOWN.lock().unwrap_or_else(|e| e.into_inner());
+    let line = format!("{prefix}: {text}");
+    if shown.get_or_insert_with(HashSet::new).insert(line.clone()) {
+        eprintln!("{line}");
+    }
 }
 
 impl fmt::Display for Bicycle {

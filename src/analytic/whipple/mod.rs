@@ -38,7 +38,7 @@ pub type Mat2 = [[f64; 2]; 2];
 /// Why a Whipple model could not be built or run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
-    /// The bicycle's parameters fail [`Bicycle::validate`].
+    /// The bicycle's parameters fail [`Bicycle::check`].
     #[error(transparent)]
     Parameter(#[from] ParameterError),
     /// A wheel of zero radius has a nonzero spin inertia: the gyroscopic coefficient
@@ -277,12 +277,12 @@ pub struct WhippleModel {
 impl WhippleModel {
     /// Build the model of `b` by Meijaard et al. (2007) Appendix A (eqs. A1-A27).
     ///
-    /// Errors: the parameters fail [`Bicycle::validate`]; a zero wheel radius with a
+    /// Errors: the parameters fail [`Bicycle::check`]; a zero wheel radius with a
     /// nonzero spin inertia ([`ModelError::ZeroRadiusWithSpin`], naming the field); a mass
     /// matrix that is not positive definite. Zero radii with zero spin inertia (the two-mass
     /// skate) are legal: `S_R = S_F = 0`.
     pub fn from_bicycle(b: &Bicycle) -> Result<WhippleModel, ModelError> {
-        b.validate()?;
+        b.check()?;
         let wheels = [
             ("rR", "IRyy", &b.rear_wheel),
             ("rF", "IFyy", &b.front_wheel),

@@ -303,7 +303,7 @@ impl NonlinearWhipple {
             bicycle: b.name.clone(),
             why,
         };
-        b.validate().map_err(|e| err(e.to_string()))?;
+        b.check().map_err(|e| err(e.to_string()))?;
         for (key, w) in [("rR", &b.rear_wheel), ("rF", &b.front_wheel)] {
             if !(w.radius > 0.0) {
                 return Err(err(format!(
