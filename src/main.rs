@@ -177,7 +177,11 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
         Vec::new()
     };
     let outputs = [&exports.benchmark, &exports.mjcf];
-    let to_stdout = outputs.into_iter().flatten().filter(|p| is_stdout(p)).count();
+    let to_stdout = outputs
+        .into_iter()
+        .flatten()
+        .filter(|p| is_stdout(p))
+        .count();
     if to_stdout > 1 {
         anyhow::bail!("--export-benchmark - and --export-mjcf -: only one export can go to stdout");
     }
@@ -187,14 +191,19 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
     }
     let mut written = Vec::new();
     if let Some(p) = &exports.benchmark {
-        written.push((p.clone(), params_file::to_text(&b), "BicycleParameters file"));
+        written.push((
+            p.clone(),
+            params_file::to_text(&b),
+            "BicycleParameters file",
+        ));
     }
     if let Some(p) = &exports.mjcf {
         let options = mjcf::MjcfOptions {
             speed: exports.mjcf_speed,
             ..Default::default()
         };
-        let xml = mjcf::to_mjcf(&b, &options).with_context(|| format!("--export-mjcf {}", p.display()))?;
+        let xml = mjcf::to_mjcf(&b, &options)
+            .with_context(|| format!("--export-mjcf {}", p.display()))?;
         written.push((p.clone(), xml, "MuJoCo MJCF model"));
     }
     for (p, text, what) in &written {
@@ -215,7 +224,12 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
         let huang = |r| bikecheck::analytic::huang::HuangParameters::from_bicycle(&b, r).ok();
         let parameters: serde_json::Map<String, serde_json::Value> = PARAMETER_KEYS
             .iter()
-            .map(|k| (k.to_string(), serde_json::json!(b.get(k).expect("every key"))))
+            .map(|k| {
+                (
+                    k.to_string(),
+                    serde_json::json!(b.get(k).expect("every key")),
+                )
+            })
             .collect();
         let v = serde_json::json!({
             "bicycle": b.name,

@@ -65,7 +65,12 @@ fn a_rear_frame_outside_the_triangle_inequality_loads_with_one_warning() {
     }
     // Nothing else changed: the other 22 parameters are the benchmark's.
     let mut want = presets::benchmark();
-    for (k, v) in [("IBxx", 0.481), ("IByy", 1.316), ("IBzz", 0.806), ("IBxz", 0.0)] {
+    for (k, v) in [
+        ("IBxx", 0.481),
+        ("IByy", 1.316),
+        ("IBzz", 0.806),
+        ("IBxz", 0.0),
+    ] {
         want.set(k, v).unwrap();
     }
     want.name = "Odd".into();
@@ -124,7 +129,10 @@ fn eigen_runs_such_a_bicycle_and_says_so_once() {
     // One warning, printed once, naming the parameter and by how much.
     assert_eq!(stderr.matches("warning:").count(), 1, "{stderr}");
     assert_eq!(stderr.matches("triangle inequality").count(), 1, "{stderr}");
-    assert!(stderr.contains("IBxx") && stderr.contains("0.02900"), "{stderr}");
+    assert!(
+        stderr.contains("IBxx") && stderr.contains("0.02900"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -137,7 +145,12 @@ fn the_engine_refuses_a_non_physical_inertia_with_the_reason() {
     match Engine::new(&f.bicycle, &EngineSettings::default(), &init) {
         Err(EngineError::Parameters(e)) => {
             let e = e.to_string();
-            for want in ["IBxx", "triangle inequality", "0.02900", "physical rigid body"] {
+            for want in [
+                "IBxx",
+                "triangle inequality",
+                "0.02900",
+                "physical rigid body",
+            ] {
                 assert!(e.contains(want), "{want}: {e}");
             }
         }
@@ -168,9 +181,17 @@ fn the_engine_refuses_a_non_physical_inertia_with_the_reason() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(stderr.contains("error:") && stderr.contains("IBxx"), "{stderr}");
+    assert!(
+        stderr.contains("error:") && stderr.contains("IBxx"),
+        "{stderr}"
+    );
     let out = bin()
-        .args(["run", scene.to_str().unwrap(), "--no-rrd", "--analytic-only"])
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--no-rrd",
+            "--analytic-only",
+        ])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -192,8 +213,8 @@ fn impossible_values_are_still_refused_and_the_message_is_printed_once() {
     assert_eq!(stderr.matches("mB = -1").count(), 1, "{stderr}");
     assert!(stderr.contains("a mass >= 0 kg"), "{stderr}");
     // Not positive semi-definite (I_xz^2 > I_xx I_zz) is impossible, not a warning.
-    let e = params_file::parse(&benchmark_file(&[("IBxz", "IBxz = 6.0")], ""), "x.txt")
-        .unwrap_err();
+    let e =
+        params_file::parse(&benchmark_file(&[("IBxz", "IBxz = 6.0")], ""), "x.txt").unwrap_err();
     assert!(matches!(e, ParamsFileError::Invalid { .. }), "{e}");
     assert!(e.to_string().contains("positive semi-definite"), "{e}");
 }
@@ -229,11 +250,17 @@ fn redundant_keys_are_checked_and_listed_as_ignored() {
     let e = params_file::parse(&benchmark_file(&[], "yH = 0.01\n"), "bad.txt")
         .unwrap_err()
         .to_string();
-    assert!(e.starts_with("bad.txt:27:") && e.contains("yH = 0.01 must be 0"), "{e}");
+    assert!(
+        e.starts_with("bad.txt:27:") && e.contains("yH = 0.01 must be 0"),
+        "{e}"
+    );
     // Given twice is still an error.
-    let e = params_file::parse(&benchmark_file(&[], "IRzz = 0.0603\nIRzz = 0.0603\n"), "d.txt")
-        .unwrap_err()
-        .to_string();
+    let e = params_file::parse(
+        &benchmark_file(&[], "IRzz = 0.0603\nIRzz = 0.0603\n"),
+        "d.txt",
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("d.txt:28") && e.contains("twice"), "{e}");
 }
 
@@ -256,7 +283,10 @@ fn a_split_front_frame_is_ignored_and_the_benchmark_values_are_used() {
     let e = params_file::parse(&benchmark_file(&[], "mQ = 1.0\n"), "q.txt")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("q.txt:27") && e.contains("'mQ'") && e.contains("IRzz"), "{e}");
+    assert!(
+        e.contains("q.txt:27") && e.contains("'mQ'") && e.contains("IRzz"),
+        "{e}"
+    );
     // `bikecheck bicycle` lists them.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("SplitBenchmark.txt");

@@ -119,7 +119,8 @@ fn check_supported(b: &Bicycle) -> Result<(), MjcfError> {
             return Err(unsupported(
                 key,
                 v,
-                "a wheel rolls on the ground through a tyre geom, so it needs a radius > 0 m".into(),
+                "a wheel rolls on the ground through a tyre geom, so it needs a radius > 0 m"
+                    .into(),
             ));
         }
     }

@@ -443,7 +443,11 @@ impl InertiaWarning {
 
     /// `IBxx (inertia tensor with IBxx, IByy, IBzz, IBxz)`: the field label of messages.
     pub fn label(&self) -> String {
-        format!("{} (inertia tensor with {})", self.key, self.keys.join(", "))
+        format!(
+            "{} (inertia tensor with {})",
+            self.key,
+            self.keys.join(", ")
+        )
     }
 
     /// `0.4810 + 0.8060 < 1.316 kg m^2, short by 0.02900 kg m^2 = 2.204 % of the largest`.

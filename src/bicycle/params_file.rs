@@ -140,7 +140,12 @@ pub fn classify_key(key: &str) -> KeyKind {
     let chars: Vec<char> = key.chars().collect();
     let body = match chars.as_slice() {
         ['m' | 'x' | 'y' | 'z', t] => split_body(*t),
-        ['I', t, a, b] if matches!((a, b), ('x', 'x' | 'y' | 'z') | ('y', 'y' | 'z') | ('z', 'z')) => {
+        ['I', t, a, b]
+            if matches!(
+                (a, b),
+                ('x', 'x' | 'y' | 'z') | ('y', 'y' | 'z') | ('z', 'z')
+            ) =>
+        {
             split_body(*t)
         }
         _ => None,
@@ -232,7 +237,11 @@ pub fn parse(text: &str, path: &str) -> Result<ParameterFile, ParamsFileError> {
 }
 
 /// Check the keys of `entries` and build the bicycle.
-fn assemble(entries: Vec<Entry>, path: &str, name: String) -> Result<ParameterFile, ParamsFileError> {
+fn assemble(
+    entries: Vec<Entry>,
+    path: &str,
+    name: String,
+) -> Result<ParameterFile, ParamsFileError> {
     let line_err = |line: usize, message: String| ParamsFileError::Line {
         path: path.to_string(),
         line,
@@ -256,7 +265,11 @@ fn assemble(entries: Vec<Entry>, path: &str, name: String) -> Result<ParameterFi
             KeyKind::Unknown => {
                 return Err(line_err(
                     e.line,
-                    format!("unknown parameter '{}' (allowed: {})", e.key, allowed_keys()),
+                    format!(
+                        "unknown parameter '{}' (allowed: {})",
+                        e.key,
+                        allowed_keys()
+                    ),
                 ))
             }
             KeyKind::Ignored(reason) => ignored.push(IgnoredKey {
@@ -361,10 +374,18 @@ pub fn parse_yaml(text: &str, path: &str) -> Result<ParameterFile, ParamsFileErr
             continue;
         }
         if content.starts_with('\t') {
-            return Err(line_err(i + 1, "a tab indents this line: YAML indents with spaces".into()));
+            return Err(line_err(
+                i + 1,
+                "a tab indents this line: YAML indents with spaces".into(),
+            ));
         }
         let indent = content.len() - content.trim_start().len();
-        lines.push((i + 1, indent, content.trim_start().to_string(), raw.to_string()));
+        lines.push((
+            i + 1,
+            indent,
+            content.trim_start().to_string(),
+            raw.to_string(),
+        ));
     }
     let mut top: Vec<Entry> = Vec::new();
     let mut nested: Option<Vec<Entry>> = None;
@@ -376,11 +397,17 @@ pub fn parse_yaml(text: &str, path: &str) -> Result<ParameterFile, ParamsFileErr
         let (n, indent) = (*n, *indent);
         k += 1;
         if indent != 0 {
-            return Err(line_err(n, format!("unexpected indentation before '{content}'")));
+            return Err(line_err(
+                n,
+                format!("unexpected indentation before '{content}'"),
+            ));
         }
         if content == "---" {
             if !top.is_empty() || nested.is_some() {
-                return Err(line_err(n, "a second YAML document: one parameter set a file".into()));
+                return Err(line_err(
+                    n,
+                    "a second YAML document: one parameter set a file".into(),
+                ));
             }
             continue;
         }
@@ -501,7 +528,9 @@ fn strip_yaml_comment(line: &str) -> &str {
 /// Split `key: value` (the value may be empty).
 fn yaml_key_value(content: &str) -> Result<(String, String), String> {
     if content.starts_with('-') {
-        return Err(format!("a list item '{content}': a parameter set is a mapping of keys to numbers"));
+        return Err(format!(
+            "a list item '{content}': a parameter set is a mapping of keys to numbers"
+        ));
     }
     if content.starts_with('{') {
         return Err("a flow mapping {...}: write one 'key: value' a line".into());
