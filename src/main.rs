@@ -256,9 +256,7 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
         if let Some(d) = presets::describe(&b.name) {
             bikecheck::outln!("  ({d})");
         }
-        for w in &warnings {
-            bikecheck::outln!("  warning: {w}");
-        }
+        // Warnings went to stderr once, when the bicycle was resolved.
         for k in &ignored {
             bikecheck::outln!("  ignored: {} (line {}): {}", k.key, k.line, k.reason);
         }
