@@ -377,8 +377,11 @@ fn initial_state_rolls_without_slip_and_matches_the_geometry() {
         steer_rate: -0.4,
     };
     for crown in [0.0, 0.02] {
+        // The build's own initial state, before the contacts are settled into their
+        // equilibrium depth (which moves the tyres by micrometres).
         let s = EngineSettings {
             tyre_crown_radius: crown,
+            settle_contacts: false,
             ..Default::default()
         };
         let e = Engine::new(&b, &s, &init).expect("engine");
@@ -592,9 +595,13 @@ fn the_reported_energy_at_t0_is_the_exact_energy_of_the_initial_state() {
         rear: RearDrive::Free,
     };
     for (roll_rate, steer_rate, roll) in [(0.5, 0.0, 0.0), (1.0, 0.3, 0.1), (0.0, -0.5, 0.0)] {
+        // Exactly the initial state (the settled contacts sink it by micrometres).
         let e = Engine::new(
             &b,
-            &EngineSettings::default(),
+            &EngineSettings {
+                settle_contacts: false,
+                ..Default::default()
+            },
             &InitialState {
                 speed: 5.0,
                 roll,
@@ -619,4 +626,87 @@ fn the_reported_energy_at_t0_is_the_exact_energy_of_the_initial_state() {
         eprintln!("t = 0 energy, roll rate {roll_rate}, steer rate {steer_rate}, roll {roll}: engine {got:.9} J, exact {exact:.9} J");
         assert!((got - exact).abs() < 1e-9 * exact.abs(), "{got} vs {exact}");
     }
+}
+
+#[test]
+fn the_start_is_in_contact_equilibrium() {
+    // Released exactly on the ground, the tyres first sink into rapier's soft contact: the
+    // first step carried a quarter of the load (roll acceleration 76 % low), and a self-stable
+    // run lost 4e-5 of its energy settling. With the contacts settled at t = 0 (the default)
+    // the first step's roll acceleration and contact forces are those of the exact model, and
+    // the self-stable run keeps its energy.
+    use bikecheck::analytic::whipple_nonlinear::simulate::{self, Initial};
+    use bikecheck::analytic::whipple_nonlinear::{Drive, NonlinearWhipple, RearDrive, SteerDrive};
+    let b = presets::benchmark();
+    let model = NonlinearWhipple::from_bicycle(&b).unwrap();
+    let free = Drive {
+        steer: SteerDrive::Free,
+        rear: RearDrive::Free,
+    };
+    let dt = 0.001;
+    let first_step = |settle: bool| {
+        let s = EngineSettings {
+            settle_contacts: settle,
+            ..Default::default()
+        };
+        let init = InitialState {
+            speed: 5.0,
+            roll: 0.2,
+            ..Default::default()
+        };
+        let mut e = Engine::new(&b, &s, &init).unwrap();
+        let s0 = e.state();
+        e.step().unwrap();
+        let s1 = e.state();
+        let nl = simulate::simulate(
+            &model,
+            &Initial {
+                speed: 5.0,
+                roll: 0.2,
+                ..Default::default()
+            },
+            free,
+            dt,
+            2,
+        )
+        .unwrap();
+        let exact = (nl.samples[1].roll_rate - nl.samples[0].roll_rate) / dt;
+        let got = (s1.roll_rate - s0.roll_rate) / dt;
+        let normal = [
+            s1.rear_normal_force / nl.samples[1].rear_force.normal - 1.0,
+            s1.front_normal_force / nl.samples[1].front_force.normal - 1.0,
+        ];
+        (got / exact - 1.0, normal)
+    };
+    let drift = |settle: bool| {
+        let s = EngineSettings {
+            settle_contacts: settle,
+            ..Default::default()
+        };
+        let h = run(kick(5.0), s, 5.0, SteerInput::Free);
+        let e0 = h[0].energy;
+        h.iter()
+            .map(|s| (s.energy - e0).abs() / e0)
+            .fold(0.0, f64::max)
+    };
+    let (acc, normal) = first_step(true);
+    let (acc_raw, normal_raw) = first_step(false);
+    let (d, d_raw) = (drift(true), drift(false));
+    eprintln!(
+        "start at 0.2 rad, 5 m/s: first-step roll acceleration {:+.2} % of the exact model's (unsettled {:+.1} %), normal forces {:+.2} / {:+.2} % (unsettled {:+.0} / {:+.0} %); 5 s self-stable energy drift {d:.2e} (unsettled {d_raw:.2e})",
+        100.0 * acc,
+        100.0 * acc_raw,
+        100.0 * normal[0],
+        100.0 * normal[1],
+        100.0 * normal_raw[0],
+        100.0 * normal_raw[1]
+    );
+    assert!(acc.abs() < 0.01, "{acc}");
+    assert!(
+        normal[0].abs() < 0.02 && normal[1].abs() < 0.02,
+        "{normal:?}"
+    );
+    assert!(d < 1e-6, "{d:e}");
+    // The defect the settling removes, measured the same way.
+    assert!(acc_raw < -0.5 && d_raw > 1e-5);
 }

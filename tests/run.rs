@@ -584,8 +584,8 @@ fn the_engines_own_error_and_the_small_angle_error_are_told_apart() {
         .unwrap()
         .metrics["roll"]
         .relative_rms;
-    // With rapier's single stabilization iteration (the engine before this was found) the
-    // same kicked run is 26.0 % off, as measured independently.
+    // With rapier's single stabilization iteration the same kicked run is 19.1 % off (26.0 %,
+    // as measured independently, when the contacts were not settled at t = 0 either).
     let old = run(benchmark_scene(
         "roll_rate = 0.5",
         10.0,
@@ -597,10 +597,10 @@ fn the_engines_own_error_and_the_small_angle_error_are_told_apart() {
         100.0 * engine, 100.0 * engine_old, 100.0 * linear, 100.0 * engine_l, 100.0 * linear_l
     );
     for (got, want) in [
-        (engine, 0.0106),
-        (engine_old, 0.260),
+        (engine, 0.0107),
+        (engine_old, 0.191),
         (linear, 0.107),
-        (engine_l, 0.0085),
+        (engine_l, 0.0086),
         (linear_l, 0.59),
     ] {
         assert!((got - want).abs() < 0.03 * want, "{got} vs {want}");

@@ -605,7 +605,7 @@ pub(crate) fn build(
         qd[dofs.front_spin] = u[8];
     }
 
-    Ok(Scene {
+    let mut scene = Scene {
         world,
         hook,
         bodies,
@@ -615,7 +615,132 @@ pub(crate) fn build(
         links,
         dofs,
         model,
-    })
+    };
+    if s.settle_contacts {
+        settle_contacts(&mut scene)?;
+    }
+    Ok(scene)
+}
+
+/// Largest number of pinned solver steps [`settle_contacts`] takes.
+const SETTLE_STEPS: usize = 4000;
+
+/// Start the tyres at the soft contact's own equilibrium instead of touching the ground.
+///
+/// rapier's contacts are soft: a loaded tyre rests a little below the ground (0.09 mm for the
+/// benchmark bicycle with rapier's default contact, 7 um with the step-tied one), and a
+/// contact's first solve starts from a zero impulse. Released exactly on the ground, the
+/// bicycle therefore spends its first steps sinking in (losing m g times the depth, 4e-5 of the
+/// energy with rapier's contact) with wrong accelerations (the first step carries a quarter of
+/// the load). Here the solver runs at t = 0 with the bicycle pinned: after each step the
+/// multibody is put back at its initial state, displaced rigidly (down, and pitched about the
+/// rear contact) so that each tyre sits at the depth the step left it at. When the depths stop
+/// changing (1e-11 m) and the contact forces neither (1e-9 relative) the contact impulses the solver will warm-start from are the ones that
+/// hold the initial state, and the depths are the equilibrium's. Time does not advance.
+fn settle_contacts(scene: &mut Scene) -> Result<(), EngineError> {
+    use super::convert::iso_from_g;
+    use super::measure;
+    let fail = |what: &str| EngineError::Engine(format!("contact settling: {what}"));
+    let snapshot = scene
+        .world
+        .multibody_joints
+        .get_multibody(scene.multibody)
+        .ok_or_else(|| fail("multibody missing"))?
+        .clone();
+    let root = scene.bodies[REAR_FRAME];
+    let root_pose = scene
+        .world
+        .bodies
+        .get(root)
+        .map(|rb| *rb.position())
+        .ok_or_else(|| fail("rear frame missing"))?;
+    let s0 = measure::body_states(scene).ok_or_else(|| fail("bodies missing"))?;
+    let (c_r, c_f) = (
+        measure::tyre_point(scene, &s0, 0),
+        measure::tyre_point(scene, &s0, 1),
+    );
+    let line = Vector3::new(c_f.x - c_r.x, c_f.y - c_r.y, 0.0);
+    let length = line.norm();
+    if !(length > 0.0) {
+        return Err(fail("the contacts coincide"));
+    }
+    let axis = nalgebra::Unit::new_normalize(Vector3::z().cross(&line));
+    let mut depth = [0.0f64; 2];
+    let mut last_load = [0.0f64; 2];
+    let mut history: Vec<[f64; 2]> = Vec::with_capacity(3);
+    for _ in 0..SETTLE_STEPS {
+        scene.world.step_with_events(&scene.hook, &());
+        let s = measure::body_states(scene).ok_or_else(|| fail("bodies missing"))?;
+        let now = [
+            measure::tyre_point(scene, &s, 0).z,
+            measure::tyre_point(scene, &s, 1).z,
+        ];
+        if !(now[0].is_finite() && now[1].is_finite()) {
+            return Err(fail("a tyre depth became non-finite"));
+        }
+        let change = (now[0] - depth[0]).abs().max((now[1] - depth[1]).abs());
+        history.push(now);
+        depth = now;
+        // The pinned iteration approaches the equilibrium geometrically (the overdamped
+        // contact spring): every third step, jump ahead by Aitken's extrapolation.
+        if history.len() == 3 {
+            for k in 0..2 {
+                let (d0, d1, d2) = (history[0][k], history[1][k], history[2][k]);
+                let denom = d2 - 2.0 * d1 + d0;
+                let ratio = (d2 - d1) / (d1 - d0);
+                if denom != 0.0 && ratio > 0.0 && ratio < 0.999 {
+                    depth[k] = d2 - (d2 - d1) * (d2 - d1) / denom;
+                }
+            }
+            history.clear();
+        }
+        let dt = scene.world.integration_parameters.dt;
+        let load = [
+            measure::ground_force(scene, scene.tyres[0], dt).z,
+            measure::ground_force(scene, scene.tyres[1], dt).z,
+        ];
+        let load_change = (load[0] - last_load[0])
+            .abs()
+            .max((load[1] - last_load[1]).abs())
+            / load[0].abs().max(load[1].abs()).max(1e-300);
+        last_load = load;
+        // Back to the initial state, displaced rigidly to the tyres' depths: down by the
+        // rear's, pitched about the rear contact by the difference.
+        let pitch = -(depth[1] - depth[0]) / length;
+        let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, pitch);
+        let about = c_r.coords;
+        let displace = |p: Vector3<f64>| rot * (p - about) + about + Vector3::z() * depth[0];
+        let pose0 = iso_from_g(&root_pose);
+        let pose = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(displace(pose0.translation.vector)),
+            rot * pose0.rotation,
+        );
+        let world = &mut scene.world;
+        if let Some(rb) = world.bodies.get_mut(root) {
+            rb.set_position(iso_to_g(&pose), false);
+        }
+        let mb = world
+            .multibody_joints
+            .get_multibody_mut(scene.multibody)
+            .ok_or_else(|| fail("multibody missing"))?;
+        *mb = snapshot.clone();
+        {
+            // The root's velocities turn with it (the joint rates are relative).
+            let mut qd = mb.generalized_velocity_mut();
+            let v = rot * Vector3::new(qd[0], qd[1], qd[2]);
+            let w = rot * Vector3::new(qd[3], qd[4], qd[5]);
+            for k in 0..3 {
+                qd[k] = v[k];
+                qd[3 + k] = w[k];
+            }
+        }
+        mb.forward_kinematics(&world.bodies, true);
+        mb.update_rigid_bodies(&mut world.bodies, true);
+        if change < 1e-11 && load_change < 1e-9 {
+            return Ok(());
+        }
+    }
+    Ok(())
 }
 
 /// An experiment, not part of the engine: the same bodies, tyres and initial state with rapier

@@ -53,6 +53,10 @@ pub struct EngineSettings {
     /// and the three joints unconverged after each substep, and the residual slip acts like a
     /// tyre with side slip.
     pub stabilization_iterations: usize,
+    /// Start the tyres at the soft contact's equilibrium depth with the solver warm
+    /// (default true; see the engine's build notes): without it the first steps sink the
+    /// tyres in and lose energy.
+    pub settle_contacts: bool,
     /// Coulomb friction coefficient between tyre and ground (default 1.0).
     pub friction: f64,
     /// Crown radius rho of a toroidal tyre, m (default 0 = knife edge). The wheel radius stays
@@ -88,6 +92,7 @@ impl Default for EngineSettings {
             dt: 1e-3,
             substeps: 4,
             stabilization_iterations: 2,
+            settle_contacts: true,
             friction: 1.0,
             tyre_crown_radius: 0.0,
             contact: ContactSoftness::RapierDefault,
