@@ -710,3 +710,44 @@ fn the_start_is_in_contact_equilibrium() {
     // The defect the settling removes, measured the same way.
     assert!(acc_raw < -0.5 && d_raw > 1e-5);
 }
+
+#[test]
+fn the_step_tied_contact_keeps_contact_in_long_runs() {
+    // With rapier's single stabilization iteration the step-tied (stiff) contact lost contact
+    // in long kicked runs: the normal force alternated between 0 and twice its static value
+    // and the tyres slipped at metres per second. The cause was the same unconverged relax
+    // pass as the lateral creep; with two iterations (the default) the contact holds.
+    let stats = |stabilization_iterations: usize| {
+        let s = EngineSettings {
+            contact: ContactSoftness::STEP_TIED,
+            stabilization_iterations,
+            ..Default::default()
+        };
+        let init = InitialState {
+            speed: 6.0,
+            roll_rate: 0.5,
+            ..Default::default()
+        };
+        let h = run(init, s, 10.0, SteerInput::Free);
+        let late = &h[100..];
+        let min_normal = late
+            .iter()
+            .map(|s| s.rear_normal_force.min(s.front_normal_force))
+            .fold(f64::INFINITY, f64::min);
+        let max_slip = late
+            .iter()
+            .flat_map(|s| [s.rear_slip[0].abs(), s.front_slip[0].abs()])
+            .fold(0.0, f64::max);
+        (min_normal, max_slip)
+    };
+    let (n1, slip1) = stats(1);
+    let (n2, slip2) = stats(EngineSettings::default().stabilization_iterations);
+    eprintln!(
+        "step-tied contact, 6 m/s, 0.5 rad/s kick, 10 s: smallest normal force {n1:.1} N and largest lateral slip {slip1:.3} m/s with 1 stabilization iteration; {n2:.1} N and {slip2:.4} m/s with the default"
+    );
+    assert!(
+        n1 < 1.0 && slip1 > 0.1,
+        "the defect must show with 1 iteration: {n1} {slip1}"
+    );
+    assert!(n2 > 100.0 && slip2 < 0.01, "{n2} {slip2}");
+}
