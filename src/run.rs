@@ -152,7 +152,9 @@ fn signal_of(scene: &LoadedScene) -> anyhow::Result<Option<TimeSignal>> {
     }
 }
 
-/// The residual audit of Huang's eqs 17-19 along the engine's states.
+/// The residual audit of Huang's eqs 17-19 along the engine's states. The first sample is
+/// left out of eq 18 + b N_F (NaN there) when its contact forces are zero, as they are before
+/// the engine's first step.
 pub fn residual_audit(
     p: &HuangParameters,
     reading: huang::Eq18Reading,
@@ -170,10 +172,22 @@ pub fn residual_audit(
         .iter()
         .map(|s| huang::eq18_terms(p, reading, s.speed, s.roll_rate, s.steer))
         .collect();
+    // The engine's first state comes before any step, so no contact has been solved yet and
+    // its normal forces read 0: that sample says nothing about eq 18 + b N_F and is left out
+    // (NaN; the RMS figures skip it).
     let e18n: Vec<[f64; 3]> = states
         .iter()
         .zip(&e18)
-        .map(|(s, t)| [t[0], t[1], p.b * s.front_normal_force])
+        .enumerate()
+        .map(|(k, (s, t))| {
+            let unsolved = k == 0 && s.front_normal_force == 0.0 && s.rear_normal_force == 0.0;
+            let moment = if unsolved {
+                f64::NAN
+            } else {
+                p.b * s.front_normal_force
+            };
+            [t[0], t[1], moment]
+        })
         .collect();
     let e19: Vec<[f64; 2]> = states
         .iter()
