@@ -146,6 +146,15 @@ pub fn to_json(out: &RunOutput) -> Value {
     })
 }
 
+/// A relative RMS error above this (1e4 = 1,000,000 %) is shown as `diverged` in the table.
+pub const DIVERGED_RELATIVE_RMS: f64 = 1e4;
+
+/// Whether a relative RMS error is shown as `diverged` (above [`DIVERGED_RELATIVE_RMS`], or
+/// infinite).
+pub fn diverged(relative_rms: f64) -> bool {
+    relative_rms.is_infinite() || relative_rms > DIVERGED_RELATIVE_RMS
+}
+
 /// The concise table printed on the terminal.
 pub fn summary_table(out: &RunOutput) -> String {
     let mut s = String::new();
@@ -175,15 +184,21 @@ pub fn summary_table(out: &RunOutput) -> String {
     } else {
         s.push_str("engine: not run (--analytic-only)\n");
     }
-    let row = |s: &mut String, name: &str, drive: &str, state: &str, x: &compare::StateMetrics| {
+    let mut any_diverged = false;
+    let mut row = |s: &mut String, name: &str, drive: &str, state: &str, x: &compare::StateMetrics| {
+        let rel = if diverged(x.relative_rms) {
+            any_diverged = true;
+            format!("{:>10}", "diverged")
+        } else {
+            format!("{:>9.2}%", 100.0 * x.relative_rms)
+        };
         s.push_str(&format!(
-            "{:<20} {:<12} {:<10} {:>12.4e} {:>12.4e} {:>9.2}% {:>12}\n",
+            "{:<20} {:<12} {:<10} {:>12.4e} {:>12.4e} {rel} {:>12}\n",
             name,
             drive,
             state,
             x.rms_error,
             x.max_error,
-            100.0 * x.relative_rms,
             x.divergence_time
                 .map_or("-".into(), |t| format!("{t:.3} s"))
         ));
@@ -224,23 +239,44 @@ pub fn summary_table(out: &RunOutput) -> String {
         "Reading the ladder: huang / astrom / whipple against whipple_nonlinear is the small-angle (approximation) error; whipple_nonlinear against the engine is the engine's own error. Model errors below are against the {} (--reference engine|whipple_nonlinear).\n",
         reference.name()
     ));
-    s.push_str(&header);
+    // Models measured against the reference under the error header; the others (the
+    // reference itself, or every model without an engine) in their own block, their own motion.
+    if out.models.iter().any(|m| !m.metrics.is_empty()) {
+        s.push_str(&header);
+    }
     for m in &out.models {
-        if m.metrics.is_empty() {
-            let t = &m.trajectory;
-            let last = t.roll.last().copied().unwrap_or(f64::NAN);
-            let peak = t.roll.iter().fold(0.0f64, |a, r| a.max(r.abs()));
-            let yaw = t.yaw.last().copied().unwrap_or(f64::NAN);
-            s.push_str(&format!(
-                "{:<20} {:<12} max |roll| {peak:.6} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
-                m.name,
-                m.drive.name(),
-                m.note
-            ));
-        }
         for (state, x) in &m.metrics {
             row(&mut s, &m.name, m.drive.name(), state, x);
         }
+    }
+    let unmeasured: Vec<_> = out.models.iter().filter(|m| m.metrics.is_empty()).collect();
+    if !unmeasured.is_empty() {
+        s.push_str(&format!(
+            "not measured against a reference ({}): each model's own motion:\n",
+            if out.engine.is_none() && reference == crate::scene::Reference::Engine {
+                "no engine run; --reference whipple_nonlinear measures the models against the exact model"
+            } else {
+                "the reference itself"
+            }
+        ));
+    }
+    for m in unmeasured {
+        let t = &m.trajectory;
+        let last = t.roll.last().copied().unwrap_or(f64::NAN);
+        let peak = t.roll.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+        let yaw = t.yaw.last().copied().unwrap_or(f64::NAN);
+        s.push_str(&format!(
+            "{:<20} {:<12} max |roll| {peak:.6} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
+            m.name,
+            m.drive.name(),
+            m.note
+        ));
+    }
+    if any_diverged {
+        s.push_str(&format!(
+            "diverged: relative RMS error above {} % (the model ran away from its reference, e.g. an open-loop-unstable model fed the engine's steer); the error says nothing past `diverges at`, the first time the error exceeded its [tolerances] value. The JSON keeps the numbers.\n",
+            fmt_g(100.0 * DIVERGED_RELATIVE_RMS)
+        ));
     }
     if let Some(r) = &out.residuals {
         let m = &out.scene.scene.models;
