@@ -22,6 +22,23 @@ bikecheck-huang_balance.rrd in the current folder.
 Conventions: SI units, angles in radians, world frame x forward / y left / z up. Signs are the
 benchmark's: roll > 0 leans right, steer > 0 steers right, yaw > 0 turns right.";
 
+const RUN_AFTER_HELP: &str = "\
+Reading the table (one row per model and state; the first block is the engine itself against
+whipple_nonlinear, the rows below are each model against the reference, --reference):
+  rms error    RMS over the run of (model - reference), in the state's unit (rad, rad/s)
+  max error    the largest |model - reference| over the run
+  rel rms      rms error / RMS of the reference signal, in %; `diverged` where it is above
+               1000000 % (the model ran away: the figure says nothing past `diverges at`;
+               --json keeps the number)
+  diverges at  the first time |model - reference| exceeds the scene's [tolerances] value for
+               that state; `-` = never in the run
+[tolerances] keys of a scene (absolute errors): roll (rad, default 0.01), roll_rate (rad/s,
+0.05), steer (rad, 0.01), yaw (rad, 0.05). They set `diverges at` only, not the other columns.
+
+Outputs: `-` for --json or --csv writes it to stdout (one of them at most); the table and the
+`wrote ...` lines then go to stderr (`wrote ...` lines always do). Every output path is checked
+before the run: a directory, the scene file, or two outputs naming one file are refused.";
+
 #[derive(Parser)]
 #[command(name = "bikecheck", version, about = "Cross-check analytic bicycle models against a rigid-body engine", long_about = LONG_ABOUT)]
 struct Cli {
@@ -32,24 +49,27 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scene: engine and analytic models side by side, report, CSV/JSON, Rerun trace.
+    #[command(allow_negative_numbers = true, after_long_help = RUN_AFTER_HELP)]
     Run(RunArgs),
     /// Eigenvalues of the linear Whipple model against speed, weave and capsize speeds.
+    #[command(allow_negative_numbers = true)]
     Eigen {
         /// Preset name (benchmark, huang, tms), a BicycleParameters *Benchmark.txt file, or
         /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides.
         #[arg(long, default_value = "benchmark")]
         bicycle: String,
         /// Speeds START:STOP:STEP in m/s (inclusive).
-        #[arg(long, default_value = "0:10:0.01")]
+        #[arg(long, default_value = "0:10:0.01", allow_hyphen_values = true)]
         speeds: String,
-        /// Print JSON instead of the table.
+        /// Print JSON to stdout instead of the table.
         #[arg(long)]
         json: bool,
-        /// Write a root-locus PNG (real and imaginary parts against speed).
+        /// Write a root-locus PNG (real and imaginary parts against speed); a .png file name.
         #[arg(long, value_name = "FILE.png")]
         plot: Option<PathBuf>,
     },
     /// The bicycle's 25 parameters and every derived quantity (each model's reduction).
+    #[command(allow_negative_numbers = true)]
     Bicycle {
         /// Preset name (benchmark, huang, tms), a BicycleParameters *Benchmark.txt file, or
         /// `scene:NAME|FILE.toml` for the bicycle of a scene with its overrides.
@@ -69,12 +89,14 @@ enum Command {
         #[arg(long, value_name = "V", requires = "export_mjcf")]
         mjcf_speed: Option<f64>,
     },
-    /// List the embedded scenes with a one-line description each.
+    /// List the embedded scenes and the shipped sweeps with a one-line description each.
     Scenes,
     /// Engine self-stability: eigenvalues identified from engine runs and the engine's weave
     /// and capsize speeds, beside the linear Whipple model's.
+    #[command(allow_negative_numbers = true)]
     Stability(bikecheck::stability::StabilityArgs),
     /// Run a scene over a grid of one or two of its fields; map where each model holds.
+    #[command(allow_negative_numbers = true)]
     Sweep(bikecheck::sweep::SweepArgs),
     /// Combine the output folders of a sharded sweep into its outputs.
     Merge(bikecheck::sweep::MergeArgs),
@@ -91,10 +113,10 @@ struct RunArgs {
     /// Do not write a recording.
     #[arg(long, conflicts_with_all = ["rrd", "spawn", "connect"])]
     no_rrd: bool,
-    /// Write the time series as CSV (one row per logged sample).
+    /// Write the time series as CSV (one row per logged sample; `-` = stdout).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
-    /// Write the summary as JSON.
+    /// Write the summary as JSON (`-` = stdout; the table then goes to stderr).
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
     /// Open the Rerun viewer (needs `rerun` on PATH) and send the recording to it.
@@ -106,9 +128,14 @@ struct RunArgs {
     /// Override the scene's duration, s.
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
-    /// Override the scene's time step, s.
+    /// Override the scene's time step, s. A scene's `outputs.log_every` shorter than the new
+    /// step becomes the step (every step logged; a note says so).
     #[arg(long, value_name = "S")]
     dt: Option<f64>,
+    /// Override the scene's interval between logged samples (recording and CSV), s: from dt to
+    /// the duration. The table's figures use every step whatever this is.
+    #[arg(long, value_name = "S")]
+    log_every: Option<f64>,
     /// Override how the models are driven: `replay` (fed the engine's measured steer) or
     /// `closed_loop` (the scene's steer law on each model's own state).
     #[arg(long, value_enum)]
@@ -136,8 +163,10 @@ fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>
     let b = bikecheck::scene::resolve_bicycle_spec(bicycle)?;
     let speeds = parse_speeds(speeds)?;
     if let Some(p) = &plot_path {
-        report::check_writable(p)
-            .with_context(|| format!("--plot {}: cannot write there", p.display()))?;
+        bikecheck::cli_io::check_outputs(
+            &[bikecheck::cli_io::Output::file("--plot", p, Some("png"))],
+            &bicycle_inputs(bicycle),
+        )?;
     }
     let rep = EigenReport::new(&b, &speeds)?;
     if json {
@@ -159,8 +188,18 @@ struct Exports {
     mjcf_speed: Option<f64>,
 }
 
-fn is_stdout(p: &std::path::Path) -> bool {
-    p.as_os_str() == "-"
+use bikecheck::cli_io::is_stdout;
+
+/// The input files behind a `--bicycle` value (a parameter file, or a scene file), which no
+/// output may overwrite.
+fn bicycle_inputs(spec: &str) -> Vec<(&'static str, &std::path::Path)> {
+    let file = spec.strip_prefix("scene:").unwrap_or(spec);
+    let p = std::path::Path::new(file);
+    if p.is_file() {
+        vec![("--bicycle file", p)]
+    } else {
+        Vec::new()
+    }
 }
 
 fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
@@ -176,19 +215,15 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
     } else {
         Vec::new()
     };
-    let outputs = [&exports.benchmark, &exports.mjcf];
-    let to_stdout = outputs
-        .into_iter()
-        .flatten()
-        .filter(|p| is_stdout(p))
-        .count();
-    if to_stdout > 1 {
-        anyhow::bail!("--export-benchmark - and --export-mjcf -: only one export can go to stdout");
+    let mut outputs = Vec::new();
+    if let Some(p) = &exports.benchmark {
+        outputs.push(bikecheck::cli_io::Output::data("--export-benchmark", p));
     }
-    for p in outputs.into_iter().flatten().filter(|p| !is_stdout(p)) {
-        report::check_writable(p)
-            .with_context(|| format!("{}: cannot write there", p.display()))?;
+    if let Some(p) = &exports.mjcf {
+        outputs.push(bikecheck::cli_io::Output::data("--export-mjcf", p));
     }
+    bikecheck::cli_io::check_outputs(&outputs, &bicycle_inputs(spec))?;
+    let to_stdout = outputs.iter().filter(|o| is_stdout(o.path)).count();
     let mut written = Vec::new();
     if let Some(p) = &exports.benchmark {
         written.push((
@@ -266,12 +301,52 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
 }
 
 fn cmd_scenes() -> Result<()> {
+    bikecheck::outln!("scenes (bikecheck run NAME):");
     for (name, _) in scene::EMBEDDED {
         let s = LoadedScene::embedded(name).expect("embedded")?;
-        bikecheck::outln!("{name:<24} {}", s.scene.description);
+        bikecheck::outln!("  {name:<24} {}", s.scene.description);
+    }
+    bikecheck::outln!("sweeps (bikecheck sweep NAME):");
+    for (name, _) in bikecheck::sweep::EMBEDDED_SWEEPS {
+        let s = bikecheck::sweep::Sweep::load(name)?;
+        bikecheck::outln!("  {name:<24} {}", s.settings.description);
     }
     Ok(())
 }
+
+/// `bikecheck stability`: its outputs checked here first (a directory, a wrong extension, an
+/// input overwritten), and a line saying that the study takes a while.
+fn cmd_stability(a: bikecheck::stability::StabilityArgs) -> Result<()> {
+    let mut outputs = Vec::new();
+    if let Some(p) = &a.plot {
+        outputs.push(bikecheck::cli_io::Output::file("--plot", p, Some("png")));
+    }
+    if let Some(p) = &a.rrd {
+        outputs.push(bikecheck::cli_io::Output::file("--rrd", p, None));
+    }
+    bikecheck::cli_io::check_outputs(&outputs, &bicycle_inputs(&a.bicycle))?;
+    if let Ok(speeds) = bikecheck::stability::cli::parse_speeds(&a.speeds) {
+        eprintln!(
+            "stability: identifying the engine's eigenvalues at {} speeds at dt = {} s, then root finding for the critical speeds{} (about a minute for the default 25 speeds on 2 cores; the table comes at the end)",
+            speeds.len(),
+            a.dt,
+            if a.dt_study { ", then the dt study" } else { "" }
+        );
+    }
+    bikecheck::stability::run_command(a)
+}
+
+/// Estimated bytes of a run's recording and CSV (measured on the default scene: about 1 kB
+/// per logged sample for the engine and 0.3 kB per model in the recording, 16 bytes per CSV
+/// field).
+fn output_estimate(samples: f64, models: usize, engine: bool) -> (f64, f64) {
+    let rrd = samples * (if engine { 1000.0 } else { 200.0 } + 300.0 * models as f64);
+    let columns = 1 + if engine { 10 } else { 0 } + models * if engine { 7 } else { 5 };
+    (rrd, samples * 16.0 * columns as f64)
+}
+
+/// Outputs above this many bytes (recording and CSV together) are announced before the run.
+const LARGE_OUTPUT_BYTES: f64 = 300e6;
 
 fn cmd_run(args: RunArgs) -> Result<i32> {
     let spec = args
@@ -298,11 +373,29 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         }
         loaded.scene.models.reference = r;
     }
+    let dt = args.dt.unwrap_or(loaded.scene.dt);
+    let duration = args.duration.unwrap_or(loaded.scene.duration);
     if let Some(h) = args.replay_horizon {
-        let dt = args.dt.unwrap_or(loaded.scene.dt);
         scene::check_replay_horizon(h, dt)
             .map_err(|allowed| anyhow::anyhow!("--replay-horizon {h}: expected {allowed}"))?;
         loaded.scene.models.replay_horizon = Some(h);
+    }
+    // The log interval: --log-every, else the scene's, which follows a --dt longer than it.
+    if let Some(le) = args.log_every {
+        if !(le.is_finite() && le >= dt && le <= duration) {
+            anyhow::bail!(
+                "--log-every {le}: an interval from dt ({dt} s) to the duration ({duration} s) is allowed"
+            );
+        }
+        loaded.scene.outputs.log_every = Some(le);
+    } else if let (Some(new_dt), Some(le)) = (args.dt, loaded.scene.outputs.log_every) {
+        if le < new_dt {
+            eprintln!(
+                "note: --dt {new_dt}: outputs.log_every = {le} s of {} is shorter than the step, so every step is logged (--log-every sets the interval)",
+                loaded.origin
+            );
+            loaded.scene.outputs.log_every = Some(new_dt);
+        }
     }
     let sink = if args.no_rrd {
         None
@@ -315,13 +408,51 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
             PathBuf::from(format!("bikecheck-{}.rrd", loaded.scene.name))
         })))
     };
-    // Fail before the run on any unwritable output.
+    // Fail before the run on any output that cannot be written, or would overwrite an input
+    // or another output.
+    let mut outputs = Vec::new();
+    if let Some(p) = &args.json {
+        outputs.push(bikecheck::cli_io::Output::data("--json", p));
+    }
+    if let Some(p) = &args.csv {
+        outputs.push(bikecheck::cli_io::Output::data("--csv", p));
+    }
+    if let Some(Sink::File(p)) = &sink {
+        outputs.push(bikecheck::cli_io::Output::file("--rrd", p, None));
+    }
+    let scene_file = std::path::Path::new(&spec);
+    let bicycle_file = loaded.scene.bicycle.file.as_ref().map(|f| loaded.resolve_path(f));
+    let mut inputs: Vec<(&str, &std::path::Path)> = Vec::new();
+    if scene_file.is_file() {
+        inputs.push(("scene file", scene_file));
+    }
+    if let Some(f) = &bicycle_file {
+        inputs.push(("scene's bicycle file", f));
+    }
+    bikecheck::cli_io::check_outputs(&outputs, &inputs)?;
     if let Some(sink) = &sink {
         record::check_sink(sink)?;
     }
-    for p in [&args.csv, &args.json].into_iter().flatten() {
-        report::check_writable(p)
-            .with_context(|| format!("{}: cannot write there", p.display()))?;
+    let data_to_stdout = outputs.iter().any(|o| bikecheck::cli_io::is_stdout(o.path));
+    // Say so before a run whose outputs would fill hundreds of MB.
+    if dt > 0.0 && duration.is_finite() {
+        let interval = loaded.scene.outputs.interval(dt).max(dt);
+        let samples = (duration / interval).floor() + 1.0;
+        let engine = !args.analytic_only;
+        let (rrd, csv) = output_estimate(samples, loaded.scene.models.run.len(), engine);
+        let rrd = if matches!(sink, Some(Sink::File(_))) { rrd } else { 0.0 };
+        let csv = if args.csv.is_some() { csv } else { 0.0 };
+        if rrd + csv > LARGE_OUTPUT_BYTES {
+            let suggest = interval * ((rrd + csv) / (LARGE_OUTPUT_BYTES / 3.0)).ceil();
+            eprintln!(
+                "warning: {} logged samples (every {} s over {duration} s) make about {:.0} MB of recording and {:.0} MB of CSV; --log-every {} logs fewer (the table's figures use every step either way)",
+                samples,
+                report::fmt_g(interval),
+                rrd / 1e6,
+                csv / 1e6,
+                report::fmt_g(suggest)
+            );
+        }
     }
     let opts = RunOptions {
         duration: args.duration,
@@ -330,18 +461,32 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         progress: true,
     };
     let out = run::run(&loaded, &opts)?;
-    bikecheck::out!("{}", report::summary_table(&out));
+    let table = report::summary_table(&out);
+    if data_to_stdout {
+        eprint!("{table}");
+    } else {
+        bikecheck::out!("{table}");
+    }
     let mut wrote = Vec::new();
     if let Some(p) = &args.json {
-        report::write_atomic(
-            p,
-            serde_json::to_string_pretty(&report::to_json(&out))?.as_bytes(),
-        )?;
-        wrote.push(format!("summary JSON    {}", p.display()));
+        let text = serde_json::to_string_pretty(&report::to_json(&out))?;
+        if bikecheck::cli_io::is_stdout(p) {
+            bikecheck::outln!("{text}");
+        } else {
+            report::write_atomic(p, text.as_bytes())
+                .with_context(|| format!("--json {}: cannot write", p.display()))?;
+            wrote.push(format!("summary JSON    {}", p.display()));
+        }
     }
     if let Some(p) = &args.csv {
-        report::write_atomic(p, &report::to_csv(&out)?)?;
-        wrote.push(format!("time series CSV {}", p.display()));
+        let bytes = report::to_csv(&out)?;
+        if bikecheck::cli_io::is_stdout(p) {
+            bikecheck::cli_io::out(&String::from_utf8_lossy(&bytes));
+        } else {
+            report::write_atomic(p, &bytes)
+                .with_context(|| format!("--csv {}: cannot write", p.display()))?;
+            wrote.push(format!("time series CSV {}", p.display()));
+        }
     }
     if let Some(sink) = sink {
         let trace = report::to_trace(&out);
@@ -358,7 +503,7 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         }
     }
     for w in wrote {
-        bikecheck::outln!("wrote {w}");
+        eprintln!("wrote {w}");
     }
     if let Some(e) = out.engine.as_ref().and_then(|e| e.error.clone()) {
         eprintln!("error: {e}");
@@ -395,7 +540,7 @@ fn main() {
         )
         .map(|_| 0),
         Some(Command::Scenes) => cmd_scenes().map(|_| 0),
-        Some(Command::Stability(a)) => bikecheck::stability::run_command(a).map(|_| 0),
+        Some(Command::Stability(a)) => cmd_stability(a).map(|_| 0),
         Some(Command::Sweep(a)) => bikecheck::sweep::cmd_sweep(a),
         Some(Command::Merge(a)) => bikecheck::sweep::cmd_merge(a),
     };

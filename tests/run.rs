@@ -283,10 +283,11 @@ fn default_run_writes_a_recording_that_rerun_decodes() {
         "{}",
         String::from_utf8_lossy(&st.stderr)
     );
-    let stdout = String::from_utf8_lossy(&st.stdout);
+    // What was written is human text: on stderr, like every command's `wrote ...` lines.
+    let stderr = String::from_utf8_lossy(&st.stderr);
     assert!(
-        stdout.contains("rerun ") && stdout.contains("pip install rerun-sdk==0.36.*"),
-        "{stdout}"
+        stderr.contains("rerun ") && stderr.contains("pip install rerun-sdk==0.36.*"),
+        "{stderr}"
     );
     let rows = bikecheck::record::entity_row_counts(&rrd).unwrap();
     let samples = (2.0f64 / 0.01).round() as usize + 1;

@@ -972,12 +972,13 @@ pub fn cmd_merge(args: MergeArgs) -> anyhow::Result<i32> {
 /// Print the boundary table and the files written; write the recording when asked.
 fn report_written(written: &output::Written, out: &Path, rrd: Option<&Path>) -> anyhow::Result<()> {
     crate::out!("{}", written.boundary_table);
+    // The table is the data on stdout; what was written is human text, on stderr.
     for f in &written.files {
-        crate::outln!("wrote {}", f.display());
+        eprintln!("wrote {}", f.display());
     }
     if let Some(p) = rrd {
         let bytes = record::record_sweep(written, out, p)?;
-        crate::outln!(
+        eprintln!(
             "wrote {} ({bytes} bytes): open it with `rerun {}`",
             p.display(),
             p.display()
