@@ -97,10 +97,16 @@ fn the_readmes_examples_run_as_written() {
     let lines = examples(&readme);
     assert!(lines.len() >= 15, "too few examples found: {lines:?}");
     for (l, _, _) in SMALLER {
-        assert!(lines.iter().any(|x| x == l), "SMALLER names a line the README lacks: {l}");
+        assert!(
+            lines.iter().any(|x| x == l),
+            "SMALLER names a line the README lacks: {l}"
+        );
     }
     for (l, _) in SKIPPED {
-        assert!(lines.iter().any(|x| x.starts_with(l)), "SKIPPED names a line the README lacks: {l}");
+        assert!(
+            lines.iter().any(|x| x.starts_with(l)),
+            "SKIPPED names a line the README lacks: {l}"
+        );
     }
     let bin = Path::new(env!("CARGO_BIN_EXE_bikecheck"));
     let path = format!(
@@ -165,7 +171,9 @@ fn the_readmes_examples_run_as_written() {
 fn the_readme_says_how_to_get_the_command_before_using_it() {
     let readme =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
-    let install = readme.find("cargo install --path .").expect("an install line");
+    let install = readme
+        .find("cargo install --path .")
+        .expect("an install line");
     // The first example line (in a ```sh block) that calls `bikecheck` itself, not cargo.
     let mut in_sh = false;
     let mut offset = 0;
@@ -180,6 +188,12 @@ fn the_readme_says_how_to_get_the_command_before_using_it() {
         offset += line.len();
     }
     let first_use = first_use.expect("an example");
-    assert!(install < first_use, "the install line comes after the first example");
-    assert!(readme.contains("cargo run --release -- "), "no cargo run -- form");
+    assert!(
+        install < first_use,
+        "the install line comes after the first example"
+    );
+    assert!(
+        readme.contains("cargo run --release -- "),
+        "no cargo run -- form"
+    );
 }
