@@ -375,3 +375,132 @@ mod tests {
         assert_eq!(c.len(), 3);
     }
 }
+
+/// One engine configuration on an accuracy-against-cost picture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostPoint {
+    /// Which engine (one curve and colour per engine), e.g. `bikecheck`, `MuJoCo`.
+    pub engine: String,
+    /// The configuration, e.g. `1 ms x 4`, written beside the marker.
+    pub label: String,
+    /// CPU seconds per simulated second.
+    pub cpu_per_second: f64,
+    /// Roll error, relative RMS against the exact model, percent.
+    pub error_percent: f64,
+}
+
+/// Draw error (percent, log) against CPU per simulated second (log), one colour per engine,
+/// each point labelled with its configuration, to the PNG file `path`. Errors: no finite point, drawing failure.
+pub fn accuracy_cost(points: &[CostPoint], title: &str, path: &Path) -> Result<(), PlotError> {
+    register_fonts()?;
+    let ok: Vec<&CostPoint> = points
+        .iter()
+        .filter(|p| p.cpu_per_second > 0.0 && p.error_percent > 0.0)
+        .filter(|p| p.cpu_per_second.is_finite() && p.error_percent.is_finite())
+        .collect();
+    if ok.is_empty() {
+        return Err(PlotError::Empty("no finite accuracy-cost point".into()));
+    }
+    let span = |f: &dyn Fn(&CostPoint) -> f64| {
+        let (lo, hi) = ok.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(f(p)), hi.max(f(p)))
+        });
+        (lo / 1.5, hi * 1.5)
+    };
+    let (x0, x1) = span(&|p| p.cpu_per_second);
+    let (y0, y1) = span(&|p| p.error_percent);
+    let draw_err = |e: &dyn std::fmt::Display| PlotError::Drawing {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, (FONT, 22).into_font())
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(70)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(|e| draw_err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("CPU seconds per simulated second")
+        .y_desc("roll error against whipple_nonlinear [%]")
+        .axis_desc_style((FONT, 18))
+        .label_style((FONT, 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+    let mut engines: Vec<&str> = Vec::new();
+    for p in &ok {
+        if !engines.contains(&p.engine.as_str()) {
+            engines.push(&p.engine);
+        }
+    }
+    for (i, name) in engines.iter().enumerate() {
+        let colour = MARKER_COLOURS[i % MARKER_COLOURS.len()];
+        let mut pts: Vec<&&CostPoint> = ok.iter().filter(|p| p.engine == *name).collect();
+        pts.sort_by(|a, b| a.cpu_per_second.total_cmp(&b.cpu_per_second));
+        chart
+            .draw_series(
+                pts.iter()
+                    .map(|p| Circle::new((p.cpu_per_second, p.error_percent), 6, colour.filled())),
+            )
+            .map_err(|e| draw_err(&e))?
+            .label(*name)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 6, colour.filled()));
+        chart
+            .draw_series(pts.iter().map(|p| {
+                Text::new(
+                    format!(" {}", p.label),
+                    (p.cpu_per_second, p.error_percent),
+                    (FONT, 14).into_font().color(&colour),
+                )
+            }))
+            .map_err(|e| draw_err(&e))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT, 16))
+        .draw()
+        .map_err(|e| draw_err(&e))?;
+    root.present().map_err(|e| draw_err(&e))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod accuracy_cost_tests {
+    use super::*;
+
+    #[test]
+    fn accuracy_cost_draws_a_png_and_refuses_nothing_to_draw() {
+        let p = |engine: &str, label: &str, c: f64, e: f64| CostPoint {
+            engine: engine.into(),
+            label: label.into(),
+            cpu_per_second: c,
+            error_percent: e,
+        };
+        let dir = std::env::temp_dir().join(format!("bikecheck-acc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.png");
+        let pts = [
+            p("bikecheck", "1 ms x 4", 0.03, 1.07),
+            p("bikecheck", "2 ms x 4", 0.02, 2.08),
+            p("MuJoCo", "1 ms", 0.01, 1.9),
+            p("MuJoCo", "bad", f64::NAN, 1.0),
+        ];
+        accuracy_cost(&pts, "test", &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
+        let none = [p("x", "y", 0.0, 1.0)];
+        assert!(matches!(
+            accuracy_cost(&none, "test", &dir.join("b.png")),
+            Err(PlotError::Empty(_))
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
