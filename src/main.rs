@@ -327,7 +327,7 @@ fn cmd_stability(a: bikecheck::stability::StabilityArgs) -> Result<()> {
     bikecheck::cli_io::check_outputs(&outputs, &bicycle_inputs(&a.bicycle))?;
     if let Ok(speeds) = bikecheck::stability::cli::parse_speeds(&a.speeds) {
         eprintln!(
-            "stability: identifying the engine's eigenvalues at {} speeds at dt = {} s, then root finding for the critical speeds{} (about a minute for the default 25 speeds on 2 cores; the table comes at the end)",
+            "stability: identifying the engine's eigenvalues at {} speeds at dt = {} s, then root finding for the critical speeds{} (about 30 s for the default 25 speeds on 2 cores; the table comes at the end)",
             speeds.len(),
             a.dt,
             if a.dt_study { ", then the dt study" } else { "" }

@@ -26,9 +26,9 @@ pub struct StabilityArgs {
     /// Initial speeds START:STOP:STEP in m/s (inclusive).
     #[arg(long, default_value = "2:8:0.25")]
     pub speeds: String,
-    /// Engine time step, s. The default, 0.125 ms, is the largest step at which the benchmark's
-    /// weave eigenvalue at 5 m/s is within 0.1 % (0.05 % measured); the errors about halve
-    /// with each halving of dt (see --dt-study).
+    /// Engine time step, s. The default, 0.2 ms, puts the benchmark's weave and capsize speeds
+    /// within 0.05 % of the theory (+0.034 % and +0.037 % measured) in under 30 s on 2 cores;
+    /// the errors about halve with each halving of dt (see --dt-study).
     #[arg(long, default_value_t = StudySettings::default().dt, value_name = "S")]
     pub dt: f64,
     /// rapier solver substeps per engine step.

@@ -74,7 +74,7 @@ pub struct StudySettings {
 impl Default for StudySettings {
     fn default() -> Self {
         StudySettings {
-            dt: 1.25e-4,
+            dt: 2.0e-4,
             substeps: 4,
             stabilization_iterations: EngineSettings::default().stabilization_iterations,
             contact: ContactSoftness::STEP_TIED,
