@@ -230,15 +230,59 @@ fn the_study_recording_decodes_with_the_locus_series() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let contents = bikecheck::record::read_rrd(&rrd).unwrap();
+    // Speed is no timeline (a duration timeline showed 4.25 m/s as "+4.25s"): the plots are
+    // 2D views whose x axis is speed, labelled in m/s.
+    assert!(
+        !contents.timelines.iter().any(|t| t.contains("speed")),
+        "{:?}",
+        contents.timelines
+    );
     let rows = bikecheck::record::entity_row_counts(&rrd).unwrap();
-    // One row per speed plus the series' static style row, for engine and theory.
     for path in [
         "/locus/re/engine/0",
         "/locus/re/theory/3",
         "/locus/im/engine/3",
+        "/locus/re/axes/frame",
+        "/locus/im/axes/x_ticks",
     ] {
-        assert_eq!(rows.get(path), Some(&7), "{path}: {rows:?}");
+        assert!(rows.contains_key(path), "{path}: {rows:?}");
     }
+    let labels = |entity: &str| -> Vec<String> {
+        bikecheck::record::read_component::<rerun::components::Text>(
+            &rrd,
+            entity,
+            rerun::Points2D::descriptor_labels().component,
+        )
+        .unwrap()
+        .into_iter()
+        .map(|t| t.as_str().to_string())
+        .collect()
+    };
+    for part in ["re", "im"] {
+        let ticks = labels(&format!("/locus/{part}/axes/x_ticks"));
+        assert!(ticks.len() >= 3, "{ticks:?}");
+        assert!(ticks.iter().all(|t| t.ends_with(" m/s")), "{ticks:?}");
+        assert!(ticks.contains(&"5 m/s".to_string()), "{ticks:?}");
+        let y_ticks = labels(&format!("/locus/{part}/axes/y_ticks"));
+        assert!(y_ticks.iter().all(|t| t.ends_with(" 1/s")), "{y_ticks:?}");
+        let titles = labels(&format!("/locus/{part}/axes/titles"));
+        assert!(
+            titles.iter().any(|t| t.contains("speed [m/s]")),
+            "{titles:?}"
+        );
+        assert!(titles.iter().any(|t| t.contains("[1/s]")), "{titles:?}");
+    }
+    // One engine marker per speed (4, 4.5, ..., 6.5) on the real part of every branch, its
+    // hover label giving the speed in m/s and the value in 1/s.
+    let marks = labels("/locus/re/engine/0");
+    assert_eq!(marks.len(), 6, "{marks:?}");
+    assert!(
+        marks
+            .iter()
+            .all(|l| l.contains(" m/s: ") && l.ends_with(" 1/s")),
+        "{marks:?}"
+    );
     assert!(rows.contains_key("/root_locus") && rows.contains_key("/table"));
     assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
 }

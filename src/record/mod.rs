@@ -22,6 +22,7 @@
 //! leaves a half-written `.rrd` behind ([`check_output_path`] catches unwritable paths before a
 //! run even starts).
 
+pub mod axes;
 pub mod blueprint;
 pub mod demo;
 pub mod shapes;
@@ -1461,6 +1462,41 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents, RecordError> {
         .rrd_manifests()
         .map_err(|e| decode(e.to_string()))?
         .is_empty();
+    Ok(out)
+}
+
+/// Every value of `component` logged to `entity` (rerun's spelling, `/plane/huang/cases`) in
+/// an `.rrd`, decoded with rerun's own decoder, in the order logged (recording store only).
+pub fn read_component<C: rerun::Component>(
+    path: &Path,
+    entity: &str,
+    component: rerun::ComponentIdentifier,
+) -> Result<Vec<C>, RecordError> {
+    let decode = |reason: String| RecordError::Decode {
+        path: path.to_owned(),
+        reason,
+    };
+    let file = File::open(path).map_err(|source| RecordError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let it = DecoderApp::decode_eager(std::io::BufReader::new(file))
+        .map_err(|e| decode(e.to_string()))?;
+    let mut out = Vec::new();
+    for msg in it {
+        let msg = msg.map_err(|e| decode(e.to_string()))?;
+        if msg.store_id().kind() == rerun::StoreKind::Blueprint {
+            continue;
+        }
+        if let LogMsg::ArrowMsg(_, arrow) = &msg {
+            let chunk = Chunk::from_arrow_msg(arrow).map_err(|e| decode(e.to_string()))?;
+            if chunk.entity_path().to_string() == entity {
+                for row in chunk.iter_component::<C>(component) {
+                    out.extend(row.iter().cloned());
+                }
+            }
+        }
+    }
     Ok(out)
 }
 

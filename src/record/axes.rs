@@ -1,0 +1,143 @@
+//! Axes for 2D views: Rerun's 2D views draw no axes, so a plot or a case plane drawn in one
+//! gets its own: a frame along the left and bottom edges, tick marks with their values as
+//! labels, and each axis's title (with its unit) as a label.
+//!
+//! The plot box is `width` across and `height` up; 2D views count y down, so a value at the
+//! fraction `u` of the y axis is drawn at y = height (1 - u).
+
+use super::RecordError;
+use rerun::{Color, LineStrips2D, Points2D, RecordingStream};
+
+/// Colour of the frame, ticks and labels.
+const INK: [u8; 3] = [150, 150, 150];
+
+/// One axis of a plot box.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// Title with its unit, e.g. `speed [m/s]`.
+    pub title: String,
+    /// Ticks: position as a fraction of the axis (0..1) and the label written there.
+    pub ticks: Vec<(f32, String)>,
+}
+
+/// 1, 2 or 5 times a power of ten, so that `lo..hi` has about `n` steps.
+pub fn nice_step(lo: f64, hi: f64, n: usize) -> f64 {
+    let raw = ((hi - lo).abs() / n.max(1) as f64).max(1e-12);
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s >= raw * 0.999)
+        .unwrap_or(10.0 * p)
+}
+
+/// Linear ticks over `lo..hi` (about `n` of them, at multiples of a nice step), labelled with
+/// `unit` appended when it is not empty; positions as fractions of `lo..hi`.
+pub fn linear_ticks(lo: f64, hi: f64, n: usize, unit: &str) -> Vec<(f32, String)> {
+    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+        return vec![(0.5, with_unit(lo, unit))];
+    }
+    let step = nice_step(lo, hi, n);
+    let mut out = Vec::new();
+    let mut k = (lo / step).ceil();
+    while k * step <= hi + step * 1e-9 {
+        let v = k * step;
+        let v = if v.abs() < step * 1e-9 { 0.0 } else { v };
+        out.push((((v - lo) / (hi - lo)) as f32, with_unit(v, unit)));
+        k += 1.0;
+    }
+    out
+}
+
+/// `v` in its shortest form (to 1e-9 of its size) with ` unit` after it.
+fn with_unit(v: f64, unit: &str) -> String {
+    let s = format!("{}", (v * 1e9).round() / 1e9);
+    if unit.is_empty() {
+        s
+    } else {
+        format!("{s} {unit}")
+    }
+}
+
+/// Logs the frame, ticks and titles of a plot box `width` by `height` under `entity`
+/// (`{entity}/frame`, `{entity}/x_ticks`, `{entity}/y_ticks`, `{entity}/titles`), static.
+pub fn log_axes(
+    rec: &RecordingStream,
+    entity: &str,
+    x: &Axis,
+    y: &Axis,
+    width: f32,
+    height: f32,
+) -> Result<(), RecordError> {
+    let ink = Color::from_rgb(INK[0], INK[1], INK[2]);
+    let tick = 0.015 * width.max(height);
+    let mut strips: Vec<Vec<[f32; 2]>> = vec![vec![[0.0, 0.0], [0.0, height], [width, height]]];
+    for (u, _) in &x.ticks {
+        let px = width * u;
+        strips.push(vec![[px, height], [px, height + tick]]);
+    }
+    for (u, _) in &y.ticks {
+        let py = height * (1.0 - u);
+        strips.push(vec![[-tick, py], [0.0, py]]);
+    }
+    rec.log_static(
+        format!("{entity}/frame"),
+        &LineStrips2D::new(strips)
+            .with_colors([ink])
+            .with_radii([0.1 * tick]),
+    )?;
+    let labels = |points: Vec<[f32; 2]>, labels: Vec<String>| {
+        Points2D::new(points)
+            .with_labels(labels)
+            .with_show_labels(true)
+            .with_colors([ink])
+            .with_radii([0.1 * tick])
+    };
+    rec.log_static(
+        format!("{entity}/x_ticks"),
+        &labels(
+            x.ticks
+                .iter()
+                .map(|(u, _)| [width * u, height + 2.0 * tick])
+                .collect(),
+            x.ticks.iter().map(|(_, l)| l.clone()).collect(),
+        ),
+    )?;
+    rec.log_static(
+        format!("{entity}/y_ticks"),
+        &labels(
+            y.ticks
+                .iter()
+                .map(|(u, _)| [-3.0 * tick, height * (1.0 - u)])
+                .collect(),
+            y.ticks.iter().map(|(_, l)| l.clone()).collect(),
+        ),
+    )?;
+    rec.log_static(
+        format!("{entity}/titles"),
+        &labels(
+            vec![[0.5 * width, height + 5.0 * tick], [0.0, -3.0 * tick]],
+            vec![format!("{} →", x.title), format!("↑ {}", y.title)],
+        ),
+    )?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_fall_on_nice_values_inside_the_range() {
+        let t = linear_ticks(3.9, 6.6, 5, "m/s");
+        let labels: Vec<&str> = t.iter().map(|(_, l)| l.as_str()).collect();
+        assert_eq!(
+            labels,
+            ["4 m/s", "4.5 m/s", "5 m/s", "5.5 m/s", "6 m/s", "6.5 m/s"]
+        );
+        assert!(t.iter().all(|(u, _)| (0.0..=1.0).contains(u)));
+        let t = linear_ticks(-2.0, 1.0, 3, "");
+        assert_eq!(t[0].1, "-2");
+        assert!(t.iter().any(|(_, l)| l == "0"));
+    }
+}
