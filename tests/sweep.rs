@@ -372,7 +372,7 @@ fn the_sweep_recording_holds_each_models_map_cases_and_boundary() {
     let rows = bikecheck::record::entity_row_counts(&rrd).expect("decodes");
     for model in ["huang", "astrom", "whipple"] {
         for path in [
-            format!("/maps/{model}/heatmap"),
+            format!("/maps/{model}/grid"),
             format!("/plane/{model}/cases"),
         ] {
             assert_eq!(rows.get(&path), Some(&1), "{path}: {rows:?}");
@@ -382,4 +382,76 @@ fn the_sweep_recording_holds_each_models_map_cases_and_boundary() {
     assert!(rows.contains_key("/plane/whipple/boundary"), "{rows:?}");
     assert!(rows.contains_key("/summary"));
     assert!(bikecheck::record::has_valid_footer(&rrd).unwrap());
+
+    // The map is the metric grid as values: shape [axis 2, axis 1], axis 2's largest value in
+    // row 0; every case's cell holds its metric.
+    let s = &written.settings;
+    let (v1, v2) = (&s.axes[0].values, &s.axes[1].values);
+    let grids = bikecheck::record::read_component::<rerun::components::TensorData>(
+        &rrd,
+        "/maps/whipple/grid",
+        rerun::Tensor::descriptor_data().component,
+    )
+    .unwrap();
+    assert_eq!(grids.len(), 1);
+    let grid = &grids[0].0;
+    assert_eq!(grid.shape(), [v2.len() as u64, v1.len() as u64]);
+    let mut checked = 0;
+    for c in &written.cases {
+        let i = v1.iter().position(|v| *v == c.values[0]).unwrap() as u64;
+        let j = (v2.len() - 1 - v2.iter().position(|v| *v == c.values[1]).unwrap()) as u64;
+        let got = grid.get(&[j, i]).expect("cell in the grid").as_f64();
+        match c.models.get("whipple").and_then(|o| o.metric) {
+            Some(m) => {
+                assert_eq!(got, m, "cell {j},{i}");
+                checked += 1;
+            }
+            None => assert!(got.is_nan()),
+        }
+    }
+    assert!(checked > 0);
+
+    // The case plane has axes: ticks at the axes' own values, with units, and titles.
+    let labels = |entity: &str| -> Vec<String> {
+        bikecheck::record::read_component::<rerun::components::Text>(
+            &rrd,
+            entity,
+            rerun::Points2D::descriptor_labels().component,
+        )
+        .unwrap()
+        .into_iter()
+        .map(|t| t.as_str().to_string())
+        .collect()
+    };
+    let x_ticks = labels("/plane/whipple/axes/x_ticks");
+    let a1 = &s.axes[0];
+    assert!(x_ticks.len() >= 2, "{x_ticks:?}");
+    assert!(
+        x_ticks.iter().all(|t| t.ends_with(a1.unit.as_str())),
+        "{x_ticks:?}"
+    );
+    assert!(!labels("/plane/whipple/axes/y_ticks").is_empty());
+    let titles = labels("/plane/whipple/axes/titles");
+    assert!(titles.iter().any(|t| t.contains(&a1.title())), "{titles:?}");
+    assert!(
+        titles.iter().any(|t| t.contains(&s.axes[1].title())),
+        "{titles:?}"
+    );
+
+    // The boundary table is a markdown table (a grid in the viewer), not wrapped fixed-width
+    // text: a header row with every model and one row per axis-2 value.
+    let text = bikecheck::record::read_component::<rerun::components::Text>(
+        &rrd,
+        "/summary",
+        rerun::TextDocument::descriptor_text().component,
+    )
+    .unwrap();
+    let text = text[0].as_str();
+    assert!(!text.contains("```"), "{text}");
+    let table: Vec<&str> = text.lines().filter(|l| l.starts_with('|')).collect();
+    assert_eq!(table.len(), 2 + v2.len(), "{text}");
+    for model in ["huang", "astrom", "whipple"] {
+        assert!(table[0].contains(model), "{text}");
+    }
+    assert!(table[1].starts_with("|---:|"), "{text}");
 }

@@ -256,6 +256,16 @@ pub fn summary(s: &Settings, cases: &[CaseRecord]) -> Summary {
     }
 }
 
+/// One cell of the boundary table: the largest valid axis-1 value, `>=last` when valid over
+/// the whole range, `<first` when it fails from the first value.
+pub fn boundary_cell(b: &BoundaryPoint, a1: &super::Axis) -> String {
+    match b.status {
+        BoundaryStatus::Crosses => format!("{:.4}", b.max_valid.unwrap_or(f64::NAN)),
+        BoundaryStatus::WholeRange => format!(">={}", fmt_num(a1.values[a1.values.len() - 1])),
+        BoundaryStatus::FailsAtStart => format!("<{}", fmt_num(a1.values[0])),
+    }
+}
+
 /// The boundary as a terminal table: one row per axis-2 value, one column per model.
 pub fn boundary_table(sum: &Summary) -> String {
     let s = &sum.sweep;
@@ -281,14 +291,7 @@ pub fn boundary_table(sum: &Summary) -> String {
             a2.map(|v| format!("{v:.4}")).unwrap_or_default()
         ));
         for m in &sum.models {
-            let b = &m.boundary[r];
-            let cell = match b.status {
-                BoundaryStatus::Crosses => format!("{:.4}", b.max_valid.unwrap_or(f64::NAN)),
-                BoundaryStatus::WholeRange => {
-                    format!(">={}", fmt_num(a1.values[a1.values.len() - 1]))
-                }
-                BoundaryStatus::FailsAtStart => format!("<{}", fmt_num(a1.values[0])),
-            };
+            let cell = boundary_cell(&m.boundary[r], a1);
             out.push_str(&format!(" {cell:>19}"));
         }
         out.push('\n');

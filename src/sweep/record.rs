@@ -1,16 +1,24 @@
 //! A Rerun recording of a finished sweep (`bikecheck sweep --rrd FILE`): per model, the map
-//! (the same heatmap PNG as `<model>.png`), every case as a point on the axis plane coloured by
-//! pass or fail, and the validity boundary as a curve; plus the boundary table as a document.
+//! (the metric per case as a tensor of values, so hovering a cell shows its value), every case
+//! as a point on the axis plane coloured by pass or fail, and the validity boundary as a curve;
+//! plus the boundary table as a markdown table.
 //!
-//! The maps are images under `maps/<model>`; the cases and the boundary are drawn under
+//! The maps are tensors `maps/<model>/grid`, shape [axis-2 values, axis-1 values] (axis 2's
+//! largest value in row 0, so it is up as in the PNG), NaN where a case has no metric, the
+//! dimensions named after the axes; a one-axis sweep has one row. The cases and the boundary are drawn under
 //! `plane/<model>` on a square of side 100 (axis 1 across, axis 2 up: 2D views count y down, so
-//! y = 100 (1 - u)), so that axes of different units share one view; each point's label (shown
-//! on hover) gives its real values and metric.
+//! y = 100 (1 - u)), so that axes of different units share one view, with axes whose ticks are
+//! labelled in the axes' real values and units ([`crate::record::axes`]); each point's label
+//! (shown on hover) gives its real values and metric.
 
-use super::output::{passes, Written};
+use super::output::{boundary_cell, fmt_num, passes, Written};
+use crate::record::axes::{log_axes, Axis};
 use crate::record::{self, RecordError};
-use rerun::blueprint::{ContainerLike, Grid, Horizontal, Spatial2DView, TextDocumentView};
-use rerun::{Color, EncodedImage, LineStrips2D, Points2D, TextDocument};
+use rerun::blueprint::{
+    ContainerLike, Grid, Horizontal, Spatial2DView, TensorView, TextDocumentView,
+};
+use rerun::datatypes::{TensorBuffer, TensorData};
+use rerun::{Color, LineStrips2D, Points2D, Tensor, TextDocument};
 use std::path::Path;
 
 /// Colour of a case within tolerance (blue, as in the PNG maps).
@@ -33,8 +41,78 @@ fn unit(v: f64, lo: f64, hi: f64, log: bool) -> f32 {
     }
 }
 
-/// Write the sweep's recording to `path` (atomically); returns its size, bytes.
-pub fn record_sweep(w: &Written, out_dir: &Path, path: &Path) -> Result<u64, RecordError> {
+/// Index of the value of `values` nearest `v`.
+fn nearest(values: &[f64], v: f64) -> usize {
+    (0..values.len())
+        .min_by(|&a, &b| (values[a] - v).abs().total_cmp(&(values[b] - v).abs()))
+        .unwrap_or(0)
+}
+
+/// Ticks of a sweep axis at its own values (every k-th, at most about 6, the last always).
+fn axis_ticks(a: &super::Axis, scale: impl Fn(f64) -> f32) -> Vec<(f32, String)> {
+    let n = a.values.len();
+    let stride = n.div_ceil(6).max(1);
+    (0..n)
+        .filter(|i| i % stride == 0 || *i == n - 1)
+        .map(|i| {
+            let v = a.values[i];
+            let label = if a.unit.is_empty() {
+                fmt_num(v)
+            } else {
+                format!("{} {}", fmt_num(v), a.unit)
+            };
+            (scale(v), label)
+        })
+        .collect()
+}
+
+/// The boundary as a markdown table (one row per axis-2 value, one column per model), which
+/// the viewer lays out as a grid instead of wrapping fixed-width lines.
+pub fn boundary_markdown(w: &Written) -> String {
+    let s = &w.settings;
+    let a1 = &s.axes[0];
+    let mut out = format!(
+        "sweep {} ({} cases): largest {} with {} {} <= {} (\"<\": fails from the first value, \">=\": valid over the whole range)\n\n",
+        s.name,
+        s.cases,
+        a1.title(),
+        s.state,
+        s.metric.name(),
+        fmt_num(s.tolerance)
+    );
+    let first = s.axes.get(1).map_or("-".to_string(), |a| a.title());
+    let models = &w.summary.models;
+    out.push_str(&format!("| {first} |"));
+    for m in models {
+        out.push_str(&format!(" {} |", m.model));
+    }
+    out.push_str("\n|---:|");
+    out.push_str(&"---:|".repeat(models.len()));
+    out.push('\n');
+    let rows = models.first().map_or(0, |m| m.boundary.len());
+    for r in 0..rows {
+        let a2 = models[0].boundary[r].axis2;
+        out.push_str(&format!(
+            "| {} |",
+            a2.map(|v| format!("{v:.4}")).unwrap_or_default()
+        ));
+        for m in models {
+            // `<` and `>` are markdown-safe in table cells, `|` is not used.
+            out.push_str(&format!(" {} |", boundary_cell(&m.boundary[r], a1)));
+        }
+        out.push('\n');
+    }
+    let sum = &w.summary;
+    out.push_str(&format!(
+        "\n{} cases; engine fell in {}, stopped with an error in {}; {} could not be run\n",
+        s.cases, sum.engine_fell, sum.engine_errors, sum.case_errors
+    ));
+    out
+}
+
+/// Write the sweep's recording to `path` (atomically); returns its size, bytes. `_out_dir`
+/// (the sweep's output folder) is no longer read: the maps are logged from the cases.
+pub fn record_sweep(w: &Written, _out_dir: &Path, path: &Path) -> Result<u64, RecordError> {
     let s = &w.settings;
     let name = format!("sweep {}", s.name);
     record::record_file_with(path, &name, |rec| {
@@ -52,18 +130,51 @@ pub fn record_sweep(w: &Written, out_dir: &Path, path: &Path) -> Result<u64, Rec
         };
         let radius = 45.0 / (a1.values.len().max(a2.map_or(1, |a| a.values.len())) as f32);
         for m in &w.summary.models {
-            let base = format!("maps/{}", m.model);
-            let png = if s.axes.len() == 2 {
-                out_dir.join(format!("{}.png", m.model))
-            } else {
-                out_dir.join("models.png")
-            };
-            if let Ok(bytes) = std::fs::read(&png) {
-                rec.log_static(
-                    format!("{base}/heatmap"),
-                    &EncodedImage::from_file_contents(bytes),
-                )?;
+            // The metric grid as values: row 0 is axis 2's largest value.
+            let n1 = a1.values.len();
+            let n2 = a2.map_or(1, |a| a.values.len());
+            let mut grid = vec![f64::NAN; n1 * n2];
+            for c in &w.cases {
+                let Some(metric) = c.models.get(&m.model).and_then(|o| o.metric) else {
+                    continue;
+                };
+                let i = nearest(&a1.values, c.values[0]);
+                let j = a2.map_or(0, |a| n2 - 1 - nearest(&a.values, c.values[1]));
+                grid[j * n1 + i] = metric;
             }
+            let dims = [
+                a2.map_or("-".to_string(), |a| format!("{} (down)", a.title())),
+                a1.title(),
+            ];
+            rec.log_static(
+                format!("maps/{}/grid", m.model),
+                &Tensor::new(
+                    TensorData::new(vec![n2 as u64, n1 as u64], TensorBuffer::F64(grid.into()))
+                        .with_dim_names(dims),
+                ),
+            )?;
+            let x_axis = Axis {
+                title: a1.title(),
+                ticks: axis_ticks(a1, |v| scale(0, v)),
+            };
+            let y_axis = match a2 {
+                Some(a) => Axis {
+                    title: a.title(),
+                    ticks: axis_ticks(a, |v| scale(1, v)),
+                },
+                None => Axis {
+                    title: String::new(),
+                    ticks: Vec::new(),
+                },
+            };
+            log_axes(
+                rec,
+                &format!("plane/{}/axes", m.model),
+                &x_axis,
+                &y_axis,
+                100.0,
+                100.0,
+            )?;
             let mut points = Vec::with_capacity(w.cases.len());
             let mut colors = Vec::with_capacity(w.cases.len());
             let mut labels = Vec::with_capacity(w.cases.len());
@@ -124,7 +235,7 @@ pub fn record_sweep(w: &Written, out_dir: &Path, path: &Path) -> Result<u64, Rec
             .iter()
             .map(|m| {
                 Horizontal::new([
-                    Spatial2DView::new(format!("{} map", m.model))
+                    TensorView::new(format!("{} {} (hover a cell)", m.model, s.metric.name()))
                         .with_origin(format!("maps/{}", m.model))
                         .into(),
                     Spatial2DView::new(format!("{} cases", m.model))
@@ -144,15 +255,7 @@ pub fn record_sweep(w: &Written, out_dir: &Path, path: &Path) -> Result<u64, Rec
         record::send_layout(rec, root)?;
         rec.log_static(
             "summary",
-            &TextDocument::from_markdown(format!(
-                "sweep {} ({} cases), tolerance {} on {} of {}\n\n```\n{}```\n",
-                s.name,
-                s.cases,
-                s.tolerance,
-                s.metric.name(),
-                s.state,
-                w.boundary_table
-            )),
+            &TextDocument::from_markdown(boundary_markdown(w)),
         )?;
         Ok(())
     })
