@@ -129,11 +129,16 @@ mod tests {
 
     #[test]
     fn ticks_fall_on_nice_values_inside_the_range() {
-        let t = linear_ticks(3.9, 6.6, 5, "m/s");
-        let labels: Vec<&str> = t.iter().map(|(_, l)| l.as_str()).collect();
+        let labels = |t: &[(f32, String)]| t.iter().map(|(_, l)| l.clone()).collect::<Vec<_>>();
+        // 2.7 m/s in about 6 steps: steps of 0.5; in about 5: steps of 1 (0.5 < 2.7 / 5).
+        let t = linear_ticks(3.9, 6.6, 6, "m/s");
         assert_eq!(
-            labels,
+            labels(&t),
             ["4 m/s", "4.5 m/s", "5 m/s", "5.5 m/s", "6 m/s", "6.5 m/s"]
+        );
+        assert_eq!(
+            labels(&linear_ticks(3.9, 6.6, 5, "m/s")),
+            ["4 m/s", "5 m/s", "6 m/s"]
         );
         assert!(t.iter().all(|(u, _)| (0.0..=1.0).contains(u)));
         let t = linear_ticks(-2.0, 1.0, 3, "");
