@@ -399,8 +399,7 @@ impl NonlinearWhipple {
     /// coordinate rates and the constraint conditioning.
     pub fn rates(&self, q: &Configuration, independent: [f64; 3]) -> ([f64; 9], f64) {
         let f = kinematics::frames(q.yaw, q.roll, q.pitch, q.steer);
-        let (a_dep, b_dep, cond) = self.constraint_solve(&f);
-        let _ = a_dep;
+        let (_, b_dep, cond) = self.constraint_solve(&f);
         (full_rates(&b_dep, independent), cond)
     }
 

@@ -22,7 +22,7 @@
 //! A steer history with discontinuous acceleration (the engine's sampled steer, cubic between
 //! samples) is integrated sample by sample so that no step straddles a discontinuity.
 
-use super::kinematics::{self, FRONT_WHEEL, PITCH, REAR_WHEEL, ROLL, STEER, X, Y, YAW};
+use super::kinematics::{FRONT_WHEEL, PITCH, REAR_WHEEL, ROLL, STEER, X, Y, YAW};
 use super::{Axis, Configuration, ContactForce, Inputs, NonlinearError, NonlinearWhipple};
 use crate::analytic::{SteerSignal, Trajectory};
 use crate::control::Rider;
@@ -586,16 +586,4 @@ fn initial_state(ode: &Ode<'_>, init: &Initial) -> Result<State, NonlinearError>
     y[S_STEER_RATE] = steer_rate;
     y[S_TIME] = 0.0;
     Ok(y)
-}
-
-impl NonlinearWhipple {
-    /// Largest residual of the constraints at a configuration with rates `r`: the front
-    /// contact's depth (m) and both contacts' material-point speeds (m/s).
-    pub fn constraint_residual(&self, q: &Configuration, r: &[f64; 9]) -> f64 {
-        let l = &self.lengths;
-        let f = kinematics::frames(q.yaw, q.roll, q.pitch, q.steer);
-        let depth = kinematics::front_contact_depth(l, q.yaw, q.roll, q.pitch, q.steer);
-        let c = kinematics::contact_velocities(l, &f, r);
-        c.iter().fold(depth.abs(), |m, v| m.max(v.abs()))
-    }
 }
