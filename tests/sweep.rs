@@ -364,9 +364,12 @@ fn shipped_sweeps_load() {
 #[test]
 fn the_sweep_recording_holds_each_models_map_cases_and_boundary() {
     let reference = reference();
-    let written = output::finish(&[reference.to_path_buf()], reference).expect("outputs");
+    // Merged into a folder of its own: rewriting the shared reference folder's outputs here
+    // raced with the tests that compare against them (PNGs are written in place).
+    let out = scratch().join("recorded");
+    let written = output::finish(&[reference.to_path_buf()], &out).expect("outputs");
     let rrd = scratch().join("small.rrd");
-    let bytes = bikecheck::sweep::record::record_sweep(&written, reference, &rrd).expect("record");
+    let bytes = bikecheck::sweep::record::record_sweep(&written, &out, &rrd).expect("record");
     assert!(bytes > 0);
     // Decoded with rerun's own decoder.
     let rows = bikecheck::record::entity_row_counts(&rrd).expect("decodes");
