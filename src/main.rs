@@ -451,6 +451,15 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
             0.0
         };
         let csv = if args.csv.is_some() { csv } else { 0.0 };
+        // A full disk found now costs nothing; found after an hour's run it costs the run.
+        let mut sized: Vec<(&str, &std::path::Path, f64)> = Vec::new();
+        if let Some(Sink::File(p)) = &sink {
+            sized.push(("--rrd", p, rrd));
+        }
+        if let Some(p) = &args.csv {
+            sized.push(("--csv", p, csv));
+        }
+        bikecheck::output::check_free_space(&sized)?;
         if rrd + csv > LARGE_OUTPUT_BYTES {
             let suggest = interval * ((rrd + csv) / (LARGE_OUTPUT_BYTES / 3.0)).ceil();
             eprintln!(
@@ -476,30 +485,34 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     } else {
         bikecheck::out!("{table}");
     }
+    // Every file output is written completely first, then all are renamed into place together
+    // (recording, CSV, JSON: the JSON summary last, so its presence marks a finished set).
+    let mut publication = bikecheck::output::Publication::new();
     let mut wrote = Vec::new();
+    let mut json_text = None;
     if let Some(p) = &args.json {
-        let text = serde_json::to_string_pretty(&report::to_json(&out))?;
+        let text = serde_json::to_string_pretty(&report::to_json(&out))? + "\n";
         if bikecheck::cli_io::is_stdout(p) {
-            bikecheck::outln!("{text}");
+            bikecheck::cli_io::out(&text);
         } else {
-            report::write_atomic(p, text.as_bytes())
-                .with_context(|| format!("--json {}: cannot write", p.display()))?;
-            wrote.push(format!("summary JSON    {}", p.display()));
+            json_text = Some((p.clone(), text));
         }
     }
+    let mut csv_bytes = None;
     if let Some(p) = &args.csv {
         let bytes = report::to_csv(&out)?;
         if bikecheck::cli_io::is_stdout(p) {
             bikecheck::cli_io::out(&String::from_utf8_lossy(&bytes));
         } else {
-            report::write_atomic(p, &bytes)
-                .with_context(|| format!("--csv {}: cannot write", p.display()))?;
-            wrote.push(format!("time series CSV {}", p.display()));
+            csv_bytes = Some((p.clone(), bytes));
         }
     }
     if let Some(sink) = sink {
         let trace = report::to_trace(&out);
-        let summary = record::record(&trace, &RecordSettings::new(sink.clone()))?;
+        let (summary, staged) = record::record_staged(&trace, &RecordSettings::new(sink.clone()))?;
+        if let Some(staged) = staged {
+            publication.add(staged);
+        }
         match sink {
             Sink::File(p) => wrote.push(format!(
                 "Rerun recording {} ({} bytes): open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.*` or `cargo install rerun-cli --version 0.36.*`)",
@@ -511,6 +524,19 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
             Sink::Connect(a) => wrote.push(format!("recording streamed to {}", record::connect_url(&a))),
         }
     }
+    if let Some((p, bytes)) = csv_bytes {
+        publication
+            .add_bytes(&p, &bytes)
+            .with_context(|| format!("--csv {}: cannot write", p.display()))?;
+        wrote.push(format!("time series CSV {}", p.display()));
+    }
+    if let Some((p, text)) = json_text {
+        publication
+            .add_bytes(&p, text.as_bytes())
+            .with_context(|| format!("--json {}: cannot write", p.display()))?;
+        wrote.push(format!("summary JSON    {}", p.display()));
+    }
+    publication.commit().context("publishing the outputs")?;
     for w in wrote {
         eprintln!("wrote {w}");
     }
@@ -523,6 +549,10 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
 
 fn main() {
     let cli = Cli::parse();
+    // A signal must not leave hidden temporary files behind (the final names are safe anyway).
+    if let Err(e) = bikecheck::output::install_signal_cleanup() {
+        eprintln!("warning: cannot watch for SIGINT/SIGTERM ({e}): a kill may leave temporary files");
+    }
     let result = match cli.command {
         None => cmd_run(RunArgs::default()),
         Some(Command::Run(a)) => cmd_run(a),

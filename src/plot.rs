@@ -100,6 +100,34 @@ pub fn root_locus(
     path: &Path,
     extra: Option<&[MarkerSet]>,
 ) -> Result<(), PlotError> {
+    publish(path, |t| draw_root_locus(report, t, extra))
+}
+
+/// Draw with `draw` on a temporary file and publish it atomically as `path`
+/// ([`crate::output::write_via_path`]); errors name `path`.
+fn publish(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result<(), PlotError> {
+    use crate::output::WriteViaPathError;
+    let shown = path.display().to_string();
+    crate::output::write_via_path(path, draw)
+        .map(|_| ())
+        .map_err(|e| match e {
+            WriteViaPathError::Draw(PlotError::Drawing { message, .. }) => PlotError::Drawing {
+                path: shown,
+                message,
+            },
+            WriteViaPathError::Draw(other) => other,
+            WriteViaPathError::Io(e) => PlotError::Drawing {
+                path: shown,
+                message: e.to_string(),
+            },
+        })
+}
+
+fn draw_root_locus(
+    report: &EigenReport,
+    path: &Path,
+    extra: Option<&[MarkerSet]>,
+) -> Result<(), PlotError> {
     register_fonts()?;
     let rows: Vec<_> = report
         .speeds
@@ -392,6 +420,10 @@ pub struct CostPoint {
 /// Draw error (percent, log) against CPU per simulated second (log), one colour per engine,
 /// each point labelled with its configuration, to the PNG file `path`. Errors: no finite point, drawing failure.
 pub fn accuracy_cost(points: &[CostPoint], title: &str, path: &Path) -> Result<(), PlotError> {
+    publish(path, |t| draw_accuracy_cost(points, title, t))
+}
+
+fn draw_accuracy_cost(points: &[CostPoint], title: &str, path: &Path) -> Result<(), PlotError> {
     register_fonts()?;
     let ok: Vec<&CostPoint> = points
         .iter()

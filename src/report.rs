@@ -6,7 +6,6 @@ use crate::compare;
 use crate::run::RunOutput;
 use crate::trace::{PlotSeries, RunTrace};
 use serde_json::{json, Value};
-use std::io::Write;
 use std::path::Path;
 
 /// Engine-level figures of a run.
@@ -307,38 +306,14 @@ pub fn summary_table(out: &RunOutput) -> String {
     s
 }
 
-/// Write `bytes` to `path` atomically: a temporary file beside it, renamed on success.
+/// Write `bytes` to `path` atomically (see [`crate::output::write_bytes`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::output::write_bytes(path, bytes).map(|_| ())
 }
 
-/// Fail early if `path` cannot be written (missing folder, no permission), leaving nothing.
+/// Fail early if `path` cannot be written (see [`crate::output::check_writable`]).
 pub fn check_writable(path: &Path) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let probe = dir.join(format!(".bikecheck-probe-{}", std::process::id()));
-    std::fs::File::create(&probe)?;
-    std::fs::remove_file(&probe)
+    crate::output::check_writable(path)
 }
 
 /// Sample indices of the logged grid.

@@ -239,69 +239,111 @@ pub fn check_output_path(path: &Path) -> Result<(), RecordError> {
 
 /// The directory a file path lives in (`.` for a bare file name).
 fn parent_dir(path: &Path) -> PathBuf {
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-        _ => PathBuf::from("."),
+    crate::output::parent_dir(path)
+}
+
+/// A hidden, unique path next to `path` (see [`crate::output::temp_path_for`]).
+fn sibling_temp_path(path: &Path, tag: &str) -> PathBuf {
+    crate::output::temp_path_for(path, tag)
+}
+
+/// What the recording's sink writes to: the encoder over the pending output, and the first
+/// write error, kept for [`PendingFile::commit`] to report.
+struct RrdWriterState {
+    encoder: Option<rerun::external::re_log_encoding::Encoder<crate::output::PendingOutput>>,
+    error: Option<String>,
+}
+
+/// A Rerun log sink that encodes `.rrd` into a [`crate::output::PendingOutput`].
+///
+/// Rerun's own file sink writes on a thread of its own and only logs a write error; on a full
+/// disk its flush could then wait forever (a run hung at 0 % CPU). Here a write error is kept
+/// and every later message dropped, so the flush returns at once and the commit reports the
+/// error, naming the file.
+struct RrdWriter {
+    state: std::sync::Arc<std::sync::Mutex<RrdWriterState>>,
+}
+
+impl RrdWriter {
+    fn lock(&self) -> std::sync::MutexGuard<'_, RrdWriterState> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 }
 
-/// A hidden, unique path next to `path`, so the final rename stays on one file system (and
-/// is atomic).
-fn sibling_temp_path(path: &Path, tag: &str) -> PathBuf {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    parent_dir(path).join(format!(
-        ".{name}.{tag}-{}-{n}-{nanos:08x}.tmp",
-        std::process::id()
-    ))
+impl rerun::sink::LogSink for RrdWriter {
+    fn send(&self, msg: LogMsg) {
+        let mut st = self.lock();
+        if st.error.is_some() {
+            return;
+        }
+        if let Some(enc) = st.encoder.as_mut() {
+            if let Err(e) = enc.append(&msg) {
+                st.error = Some(e.to_string());
+                // Dropping the encoder drops the pending output, which removes its temporary
+                // file: nothing more is written to a disk that is full.
+                if let Some(enc) = st.encoder.take() {
+                    if let Ok(out) = enc.into_inner() {
+                        drop(out);
+                    }
+                }
+            }
+        }
+    }
+
+    fn flush_blocking(&self, _timeout: Duration) -> Result<(), rerun::sink::SinkFlushError> {
+        let mut st = self.lock();
+        if let Some(e) = &st.error {
+            return Err(rerun::sink::SinkFlushError::failed(e.clone()));
+        }
+        if let Some(enc) = st.encoder.as_mut() {
+            if let Err(e) = enc.flush_blocking() {
+                let msg = e.to_string();
+                st.error = Some(msg.clone());
+                return Err(rerun::sink::SinkFlushError::failed(msg));
+            }
+        }
+        Ok(())
+    }
 }
 
-/// An `.rrd` being written to a temporary file. Dropping it without [`PendingFile::commit`]
-/// (error return, panic) closes the stream properly (footer written, writer thread joined)
-/// and then removes the temporary file, so no partial recording survives.
+/// An `.rrd` being written through [`crate::output::PendingOutput`]. Dropping it without
+/// [`PendingFile::commit`] (error return, panic) closes the stream and removes the temporary
+/// file, so no partial recording survives.
 struct PendingFile {
-    temp: PathBuf,
     target: PathBuf,
+    state: std::sync::Arc<std::sync::Mutex<RrdWriterState>>,
     stream: Option<RecordingStream>,
-    /// Tests only: keep the temporary file on abort, to check that even an aborted stream
-    /// was closed properly.
-    #[cfg(test)]
-    keep_on_abort: bool,
 }
 
 impl PendingFile {
-    /// Opens the stream on a fresh temporary file next to `target`.
+    /// Opens the stream on a fresh pending output for `target`.
     fn create(target: &Path, builder: RecordingStreamBuilder) -> Result<Self, RecordError> {
-        let temp = sibling_temp_path(target, "partial");
-        // Reserve the name (create_new fails rather than clobbering anything), then let the
-        // SDK's file sink reopen it.
-        std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temp)
-            .map_err(|e| RecordError::OutputPath {
+        use rerun::external::re_log_encoding::rrd::{CrateVersion, EncodingOptions};
+        let out = crate::output::PendingOutput::create(target).map_err(|e| {
+            RecordError::OutputPath {
                 path: target.to_owned(),
-                reason: format!("cannot create {}: {e}", temp.display()),
-            })?;
-        let mut pending = PendingFile {
-            temp,
+                reason: e.to_string(),
+            }
+        })?;
+        let encoder = rerun::external::re_log_encoding::Encoder::new_eager(
+            CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_COMPRESSED,
+            out,
+        )
+        .map_err(|e| RecordError::Rerun(format!("starting {}: {e}", target.display())))?;
+        let state = std::sync::Arc::new(std::sync::Mutex::new(RrdWriterState {
+            encoder: Some(encoder),
+            error: None,
+        }));
+        let stream = builder.buffered()?;
+        stream.set_sink(Box::new(RrdWriter {
+            state: state.clone(),
+        }));
+        Ok(PendingFile {
             target: target.to_owned(),
-            stream: None,
-            #[cfg(test)]
-            keep_on_abort: false,
-        };
-        // If the SDK fails here, dropping `pending` removes the reserved file.
-        pending.stream = Some(builder.save(&pending.temp)?);
-        Ok(pending)
+            state,
+            stream: Some(stream),
+        })
     }
 
     fn stream(&self) -> Result<&RecordingStream, RecordError> {
@@ -310,47 +352,63 @@ impl PendingFile {
             .ok_or_else(|| RecordError::Rerun("stream already closed".into()))
     }
 
-    /// Closes the stream, checks the footer made it to disk, and moves the file into place.
-    /// Returns the file size.
-    fn commit(mut self) -> Result<u64, RecordError> {
+    /// Flushes the stream, writes the footer and returns the finished output, not yet under
+    /// its name (for publishing with other outputs).
+    fn finish(mut self) -> Result<crate::output::PendingOutput, RecordError> {
+        let fail = |msg: String| RecordError::Rerun(msg);
         if let Some(stream) = self.stream.take() {
-            // The file sink only logs write errors; a failed flush is how they surface.
             let flushed = stream.flush_blocking();
-            // Dropping the last handle joins the writer thread, which writes the footer.
             drop(stream);
-            flushed
-                .map_err(|e| RecordError::Rerun(format!("writing {}: {e}", self.temp.display())))?;
+            if let Err(e) = flushed {
+                let st = self.state.lock().unwrap_or_else(|p| p.into_inner());
+                return Err(fail(st.error.clone().unwrap_or_else(|| {
+                    format!("writing {}: {e}", self.target.display())
+                })));
+            }
         }
-        if !has_valid_footer(&self.temp)? {
-            return Err(RecordError::Rerun(format!(
-                "{} has no valid footer after closing the stream (disk full?)",
-                self.temp.display()
-            )));
+        let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(e) = &st.error {
+            return Err(fail(e.clone()));
         }
-        let io = |path: &Path| {
-            let path = path.to_owned();
-            move |source| RecordError::Io { path, source }
+        let Some(mut enc) = st.encoder.take() else {
+            return Err(fail(format!("{}: the stream was closed", self.target.display())));
         };
-        File::open(&self.temp)
-            .and_then(|f| f.sync_all())
-            .map_err(io(&self.temp))?;
-        std::fs::rename(&self.temp, &self.target).map_err(io(&self.target))?;
-        std::fs::metadata(&self.target)
-            .map(|m| m.len())
-            .map_err(io(&self.target))
+        enc.finish().map_err(|e| fail(e.to_string()))?;
+        let mut out = enc.into_inner().map_err(|e| fail(e.to_string()))?;
+        use std::io::Write as _;
+        out.flush().map_err(|e| fail(e.to_string()))?;
+        if let Some(temp) = out.temp_path() {
+            if !has_valid_footer(temp)? {
+                return Err(fail(format!(
+                    "{} has no valid footer after closing the stream",
+                    self.target.display()
+                )));
+            }
+        }
+        Ok(out)
+    }
+
+    /// Closes the stream, checks the footer, and moves the file into place. Returns the file
+    /// size.
+    fn commit(self) -> Result<u64, RecordError> {
+        let target = self.target.clone();
+        self.finish()?.commit().map_err(|source| RecordError::Io {
+            path: target,
+            source,
+        })
     }
 }
 
 impl Drop for PendingFile {
     fn drop(&mut self) {
-        // Close the stream first: the writer thread must be done with the file before it goes.
+        // Close the stream first, then drop the encoder: its pending output removes the
+        // temporary file.
         drop(self.stream.take());
-        #[cfg(test)]
-        if self.keep_on_abort {
-            return;
+        let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(enc) = st.encoder.take() {
+            // The encoder's own drop would write a footer to a file about to go.
+            drop(enc.into_inner());
         }
-        // After a successful commit the temporary file no longer exists; nothing to report.
-        let _ = std::fs::remove_file(&self.temp);
     }
 }
 
@@ -364,7 +422,26 @@ impl Drop for PendingFile {
 /// `engine_poses` and `mass_centre` may be empty (an analytic-only run); otherwise they, each
 /// ghost and each plot series need one entry per sample time.
 pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSummary, RecordError> {
+    let (mut summary, staged) = record_staged(trace, settings)?;
+    if let Some(out) = staged {
+        let target = out.target().to_owned();
+        summary.file_bytes = Some(out.commit().map_err(|source| RecordError::Io {
+            path: target,
+            source,
+        })?);
+    }
+    Ok(summary)
+}
+
+/// As [`record`], but a [`Sink::File`] recording is returned finished and not yet under its
+/// name, to be published with the command's other outputs ([`crate::output::Publication`]).
+/// `file_bytes` is then the size written.
+pub fn record_staged(
+    trace: &RunTrace,
+    settings: &RecordSettings,
+) -> Result<(RecordSummary, Option<crate::output::PendingOutput>), RecordError> {
     let start = Instant::now();
+    let mut staged = None;
     let plan = Plan::new(trace, settings.every)?;
     let playback = match settings.sink {
         Sink::File(_) => blueprint::Playback::Play,
@@ -413,7 +490,9 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
             layout
                 .map_err(|_| RecordError::Rerun("building the view layout panicked".into()))??
                 .send(rec);
-            summary.file_bytes = Some(pending.commit()?);
+            let out = pending.finish()?;
+            summary.file_bytes = Some(out.written());
+            staged = Some(out);
             summary.file = Some(path.clone());
         }
         Sink::Spawn => {
@@ -441,7 +520,7 @@ pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSumma
         }
     }
     summary.elapsed = start.elapsed();
-    Ok(summary)
+    Ok((summary, staged))
 }
 
 /// Write a recording made by `log` to the file `path`, atomically (temporary file, footer
@@ -1560,42 +1639,51 @@ mod tests {
     }
 
     #[test]
-    fn an_aborted_file_is_closed_properly_and_then_removed() {
+    fn an_aborted_file_is_removed_and_a_committed_one_is_whole() {
         let d = temp_dir("abort");
         let target = d.join("out.rrd");
-        // Kept for inspection: the aborted stream must still end with a footer.
-        let mut p = PendingFile::create(&target, RecordingStreamBuilder::new("test")).unwrap();
-        p.keep_on_abort = true;
-        p.stream()
-            .unwrap()
-            .log_static("x", &Points3D::new([[0.0, 0.0, 0.0]]))
-            .unwrap();
-        let temp = p.temp.clone();
-        drop(p);
-        assert!(
-            has_valid_footer(&temp).unwrap(),
-            "aborted stream not closed"
-        );
-        assert!(!target.exists());
-        std::fs::remove_file(&temp).unwrap();
-        // Normal abort: nothing left at all.
+        let log = |p: &PendingFile| {
+            p.stream()
+                .unwrap()
+                .log_static("x", &Points3D::new([[0.0, 0.0, 0.0]]))
+                .unwrap();
+        };
+        // Abort: nothing left at all.
         let p = PendingFile::create(&target, RecordingStreamBuilder::new("test")).unwrap();
-        p.stream()
-            .unwrap()
-            .log_static("x", &Points3D::new([[0.0, 0.0, 0.0]]))
-            .unwrap();
+        log(&p);
         drop(p);
         assert_eq!(files_in(&d), Vec::<String>::new());
         // Commit: only the target, with a footer.
         let p = PendingFile::create(&target, RecordingStreamBuilder::new("test")).unwrap();
-        p.stream()
-            .unwrap()
-            .log_static("x", &Points3D::new([[0.0, 0.0, 0.0]]))
-            .unwrap();
+        log(&p);
         let bytes = p.commit().unwrap();
         assert_eq!(files_in(&d), vec!["out.rrd".to_owned()]);
         assert!(bytes > 0 && has_valid_footer(&target).unwrap());
+        assert_eq!(bytes, std::fs::metadata(&target).unwrap().len());
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_full_device_fails_at_once_naming_the_file() {
+        // Rerun's own file sink hung here (its writer thread died, the flush waited forever):
+        // run it on a thread so a regression fails the test instead of hanging it.
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let p =
+                PendingFile::create(Path::new("/dev/full"), RecordingStreamBuilder::new("test"))
+                    .unwrap();
+            for i in 0..200 {
+                p.stream()
+                    .unwrap()
+                    .log_static(format!("x{i}"), &Points3D::new(vec![[i as f64, 0.0, 0.0]; 500]))
+                    .unwrap();
+            }
+            let _ = tx.send(p.commit().unwrap_err().to_string());
+        });
+        let e = rx
+            .recv_timeout(Duration::from_secs(120))
+            .expect("the recording to a full device did not end");
+        assert!(e.contains("/dev/full") && e.contains("no space left on device"), "{e}");
     }
 
     #[test]

@@ -153,6 +153,8 @@ pub fn read_case(dir: &Path, index: usize, fingerprint: &str) -> Option<CaseReco
 fn prepare(settings: &Settings, out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out.join("cases"))
         .map_err(|e| anyhow::anyhow!("--out {}: cannot create the folder: {e}", out.display()))?;
+    // Case files of a killed earlier run that never got their name.
+    crate::output::remove_stale_temps_in(&out.join("cases"));
     let p = settings_path(out);
     if p.exists() {
         let old = read_settings(out)?;
@@ -173,25 +175,17 @@ fn prepare(settings: &Settings, out: &Path) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))
 }
 
-/// Write a case file atomically: a temporary file beside it (named after the case and the
-/// process, so threads and concurrent shards never share one), renamed into place. A process
-/// killed at any point leaves either no file or the whole file.
+/// Write a case file atomically through [`crate::output::PendingOutput::create_fast`]: a
+/// process killed at any point leaves either no file or the whole file.
 ///
 /// Unlike [`report::write_atomic`] this does not fsync: that costs tens of milliseconds per
 /// case and serialises the threads on the disk, and it only matters for a machine crash,
 /// after which a torn file fails to parse and [`read_case`] treats the case as unfinished.
 fn write_case_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "case".into());
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    use std::io::Write as _;
+    let mut out = crate::output::PendingOutput::create_fast(path)?;
+    out.write_all(bytes)?;
+    out.commit().map(|_| ())
 }
 
 /// Run case `index` of `sweep` (never panics: a failure is recorded in the case).

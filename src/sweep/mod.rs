@@ -924,6 +924,9 @@ pub fn cmd_sweep(args: SweepArgs) -> anyhow::Result<i32> {
             .map(|n| n.get())
             .unwrap_or(1)
     });
+    // One writer per folder: a second sweep on the same --out is refused at once, not after
+    // both have run every case. The shards of one sweep share the folder, each its own part.
+    let _lock = lock_output_folder(&out, args.shard)?;
     let opts = exec::ExecOptions {
         out: out.clone(),
         jobs,
@@ -964,9 +967,25 @@ pub fn cmd_merge(args: MergeArgs) -> anyhow::Result<i32> {
     if let Some(p) = &args.rrd {
         crate::record::check_output_path(p)?;
     }
+    let _lock = lock_output_folder(&out, None)?;
     let written = output::finish(&args.dirs, &out)?;
     report_written(&written, &out, args.rrd.as_deref())?;
     Ok(0)
+}
+
+/// Create `out` and lock it: exclusively for a whole sweep or a merge, shared (with this
+/// shard's part exclusive) for a shard.
+fn lock_output_folder(out: &Path, shard: Option<Shard>) -> anyhow::Result<crate::output::FolderLock> {
+    use crate::output::{FolderLock, FolderUse};
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow::anyhow!("--out {}: cannot create the folder: {e}", out.display()))?;
+    match shard {
+        Some(s) if s.count > 1 => {
+            let part = format!("shard-{}-of-{}", s.index, s.count);
+            FolderLock::acquire(out, FolderUse::Shared, Some(&part))
+        }
+        _ => FolderLock::acquire(out, FolderUse::Exclusive, None),
+    }
 }
 
 /// Print the boundary table and the files written; write the recording when asked.

@@ -11,9 +11,9 @@
 //! Numbers are written with a fixed formatting ([`fmt_num`]); nothing depends on time,
 //! paths, the job count or the order in which cases finished.
 
+use anyhow::Context as _;
 use super::exec::{self, CaseRecord};
 use super::{plots, Settings};
-use crate::report;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -381,13 +381,13 @@ pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
     }
     std::fs::create_dir_all(out)
         .map_err(|e| anyhow::anyhow!("{}: cannot create the folder: {e}", out.display()))?;
-    let mut files = Vec::new();
+    // Every output is written completely first, then all are renamed into place together:
+    // a kill leaves the previous set or the new one, never a torn file.
+    let mut set = crate::output::Publication::new();
     let mut put = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let p = out.join(name);
-        report::write_atomic(&p, bytes)
-            .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))?;
-        files.push(p);
-        Ok(())
+        set.add_bytes(&p, bytes)
+            .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))
     };
     if exec::settings_path(out) != exec::settings_path(first) {
         put("sweep.json", &settings_bytes)?;
@@ -399,12 +399,19 @@ pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
         (serde_json::to_string_pretty(&sum)? + "\n").as_bytes(),
     )?;
     let fell = fell_grid(&settings, &cases);
+    let picture = |p: &Path,
+                   draw: &dyn Fn(&Path) -> Result<(), crate::plot::PlotError>|
+     -> anyhow::Result<crate::output::PendingOutput> {
+        crate::output::PendingOutput::drawn(p, draw)
+            .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))
+    };
     if settings.axes.len() == 2 {
         for m in &sum.models {
             let p = out.join(format!("{}.png", m.model));
             let grid = metric_grid(&settings, &cases, &m.model);
-            plots::heatmap(&settings, &m.model, &grid, &fell, &m.boundary, &p)?;
-            files.push(p);
+            set.add(picture(&p, &|t| {
+                plots::heatmap(&settings, &m.model, &grid, &fell, &m.boundary, t)
+            })?);
         }
     } else {
         let p = out.join("models.png");
@@ -416,9 +423,14 @@ pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
                 (m.model.clone(), g[0].clone(), m.boundary.first().copied())
             })
             .collect();
-        plots::lines(&settings, &lines, &fell[0], &p)?;
-        files.push(p);
+        set.add(picture(&p, &|t| plots::lines(&settings, &lines, &fell[0], t))?);
     }
+    let files: Vec<PathBuf> = set
+        .commit()
+        .context("publishing the sweep's outputs")?
+        .into_iter()
+        .map(|(p, _)| p)
+        .collect();
     Ok(Written {
         files,
         boundary_table: boundary_table(&sum),
