@@ -241,8 +241,20 @@ fn lock_live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     LIVE_TEMPS.lock().unwrap_or_else(|p| p.into_inner())
 }
 
+/// Set once a signal handler has removed the temporaries: no new ones may appear after that.
+static STOPPING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn register_temp(p: &Path) {
-    lock_live().push(p.to_owned());
+    let mut live = lock_live();
+    if STOPPING.load(Ordering::SeqCst) {
+        // The process is exiting: a thread that would start a new temporary file waits for
+        // the end instead of leaving one behind.
+        drop(live);
+        loop {
+            std::thread::park();
+        }
+    }
+    live.push(p.to_owned());
 }
 
 fn deregister_temp(p: &Path) {
@@ -384,10 +396,11 @@ pub fn remove_stale_temps_in(dir: &Path) -> usize {
     removed
 }
 
-/// Remove every temporary file this process has open, e.g. before exiting on a signal.
-/// Returns how many were removed.
+/// Remove every temporary file this process has open, before exiting on a signal; from then
+/// on a thread that would create one waits forever. Returns how many were removed.
 pub fn remove_live_temps() -> usize {
     let mut live = lock_live();
+    STOPPING.store(true, Ordering::SeqCst);
     let n = live
         .drain(..)
         .filter(|p| std::fs::remove_file(p).is_ok())
@@ -414,7 +427,10 @@ pub fn install_signal_cleanup() -> io::Result<()> {
                 eprintln!(
                     "\nbikecheck: stopped by {name}; removed {n} temporary file(s); files already written are complete"
                 );
-                std::process::exit(128 + sig);
+                // `_exit`, not `exit`: no atexit handlers or buffered-output flushes that could
+                // wait on a lock the interrupted threads hold.
+                // SAFETY: _exit ends the process at once; it has no preconditions.
+                unsafe { libc::_exit(128 + sig) };
             }
         })?;
     Ok(())
