@@ -82,7 +82,10 @@ fn loud(msg: &str) {
 
 fn on_path(tool: &str) -> bool {
     Command::new("bash")
-        .args(["-c", &format!("PATH=$PATH:/usr/sbin:/sbin command -v {tool}")])
+        .args([
+            "-c",
+            &format!("PATH=$PATH:/usr/sbin:/sbin command -v {tool}"),
+        ])
         .output()
         .is_ok_and(|o| o.status.success())
 }
@@ -104,8 +107,16 @@ fn skip_reason() -> Option<String> {
         "BIKECHECK_SLURM is set but this is not root: slurmd must run as root"
     );
     let tools = [
-        "munged", "munge", "unmunge", "slurmctld", "slurmd", "sbatch", "scancel", "squeue",
-        "scontrol", "sinfo",
+        "munged",
+        "munge",
+        "unmunge",
+        "slurmctld",
+        "slurmd",
+        "sbatch",
+        "scancel",
+        "squeue",
+        "scontrol",
+        "sinfo",
     ];
     let missing: Vec<&str> = tools.into_iter().filter(|t| !on_path(t)).collect();
     assert!(
@@ -162,12 +173,13 @@ fn localise(block: &str, which: &[usize], out: &Path) -> String {
     s
 }
 
-/// A free TCP port on loopback (free when asked; Slurm binds it a moment later).
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
+/// Two different free TCP ports on loopback (free when asked; Slurm binds them a moment
+/// later), so that the test's cluster never meets another one on the default ports.
+fn free_ports() -> (u16, u16) {
+    let bind = || std::net::TcpListener::bind("127.0.0.1:0").expect("a free port");
+    let (a, b) = (bind(), bind());
+    let port = |l: &std::net::TcpListener| l.local_addr().expect("local addr").port();
+    (port(&a), port(&b))
 }
 
 /// The one-node cluster of `deploy/slurm/start-cluster.sh`, stopped when dropped.
@@ -179,10 +191,11 @@ struct Cluster {
 
 impl Cluster {
     fn start(dir: &Path, path: &str) -> Cluster {
+        let (ctld, slurmd) = free_ports();
         let o = Command::new(repo().join("deploy/slurm/start-cluster.sh"))
             .arg(dir)
-            .env("SLURMCTLD_PORT", free_port().to_string())
-            .env("SLURMD_PORT", free_port().to_string())
+            .env("SLURMCTLD_PORT", ctld.to_string())
+            .env("SLURMD_PORT", slurmd.to_string())
             .output()
             .expect("run start-cluster.sh");
         assert!(
@@ -244,7 +257,10 @@ impl Cluster {
     }
 
     fn state(&self, id: &str) -> String {
-        self.jobs(id).first().map(|j| j.0.clone()).unwrap_or_default()
+        self.jobs(id)
+            .first()
+            .map(|j| j.0.clone())
+            .unwrap_or_default()
     }
 
     /// Poll `f` every 50 ms until it gives a value, for at most `limit`.
@@ -345,7 +361,11 @@ fn left_running(cluster_dir: &Path) -> Vec<String> {
 /// Finished case files of shard `k` (1-based) of `SHARDS` in `out`, with their mtimes.
 fn shard_cases(out: &Path, k: usize) -> BTreeMap<usize, SystemTime> {
     let mut cases = BTreeMap::new();
-    for e in std::fs::read_dir(out.join("cases")).into_iter().flatten().flatten() {
+    for e in std::fs::read_dir(out.join("cases"))
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
         let name = e.file_name().to_string_lossy().into_owned();
         let Some(index) = name
             .strip_suffix(".json")
@@ -364,7 +384,12 @@ fn shard_cases(out: &Path, k: usize) -> BTreeMap<usize, SystemTime> {
 /// Every file under `dir` whose path has no hidden component (temporary files, locks), by
 /// path relative to `dir`, with its bytes; and the hidden ones' paths.
 fn files(dir: &Path) -> (BTreeMap<PathBuf, Vec<u8>>, Vec<PathBuf>) {
-    fn walk(root: &Path, d: &Path, seen: &mut BTreeMap<PathBuf, Vec<u8>>, hidden: &mut Vec<PathBuf>) {
+    fn walk(
+        root: &Path,
+        d: &Path,
+        seen: &mut BTreeMap<PathBuf, Vec<u8>>,
+        hidden: &mut Vec<PathBuf>,
+    ) {
         for e in std::fs::read_dir(d).expect("read_dir").flatten() {
             let p = e.path();
             let rel = p.strip_prefix(root).unwrap().to_path_buf();
@@ -403,8 +428,15 @@ fn submit(cluster: &Cluster, dir: &Path, block: &str, tail: &str) -> String {
 /// Whether a job in `state` has ended (Slurm's final states; not COMPLETING).
 fn ended(state: &str) -> bool {
     [
-        "COMPLETED", "CANCELLED", "FAILED", "TIMEOUT", "NODE_FAIL", "OUT_OF_MEMORY",
-        "BOOT_FAIL", "DEADLINE", "PREEMPTED",
+        "COMPLETED",
+        "CANCELLED",
+        "FAILED",
+        "TIMEOUT",
+        "NODE_FAIL",
+        "OUT_OF_MEMORY",
+        "BOOT_FAIL",
+        "DEADLINE",
+        "PREEMPTED",
     ]
     .contains(&state)
 }
@@ -464,7 +496,11 @@ fn the_readmes_slurm_recipe_survives_a_cancelled_shard_and_merges_byte_identical
     );
     std::fs::create_dir_all(&work).unwrap();
     std::fs::write(work.join("slurm_test.toml"), SWEEP).unwrap();
-    std::fs::write(work.join("shards.sbatch"), localise(array, &[0, 1, 2, 3, 4], &out)).unwrap();
+    std::fs::write(
+        work.join("shards.sbatch"),
+        localise(array, &[0, 1, 2, 3, 4], &out),
+    )
+    .unwrap();
     let bin = Path::new(env!("CARGO_BIN_EXE_bikecheck"));
     let path = format!(
         "{}:{}:/usr/sbin:/sbin",
@@ -512,15 +548,22 @@ fn the_readmes_slurm_recipe_survives_a_cancelled_shard_and_merges_byte_identical
         || (shard_cases(&out, CANCELLED).len() >= 2).then_some(()),
     );
     cluster.run("scancel", &[&task(CANCELLED)]);
-    cluster.wait_for("the cancelled shard to end", Duration::from_secs(60), || {
-        ended(&cluster.state(&task(CANCELLED))).then_some(())
-    });
+    cluster.wait_for(
+        "the cancelled shard to end",
+        Duration::from_secs(60),
+        || ended(&cluster.state(&task(CANCELLED))).then_some(()),
+    );
     let state = cluster.state(&task(CANCELLED));
     let before = shard_cases(&out, CANCELLED);
     assert_eq!(state, "CANCELLED", "shard {CANCELLED} after scancel");
     assert!(
         (2..in_shard).contains(&before.len()),
         "shard {CANCELLED} was to be cut short, but has {} of its {in_shard} cases: make the sweep longer",
+        before.len()
+    );
+
+    eprintln!(
+        "shard {CANCELLED} cancelled with {} of its {in_shard} cases finished",
         before.len()
     );
 
@@ -560,10 +603,18 @@ fn the_readmes_slurm_recipe_survives_a_cancelled_shard_and_merges_byte_identical
     });
     let log = |name: String| std::fs::read_to_string(work.join(name)).unwrap_or_default();
     let merge_log = log(format!("slurm-{merge2}.out"));
-    assert_eq!(cluster.state(&merge2), "COMPLETED", "merge job; its log:\n{merge_log}");
+    assert_eq!(
+        cluster.state(&merge2),
+        "COMPLETED",
+        "merge job; its log:\n{merge_log}"
+    );
     let t_slurm = t0.elapsed();
     let resumed = log(format!("slurm-{jid2}_{CANCELLED}.out"));
-    assert_eq!(cluster.state(&format!("{jid2}_{CANCELLED}")), "COMPLETED", "{resumed}");
+    assert_eq!(
+        cluster.state(&format!("{jid2}_{CANCELLED}")),
+        "COMPLETED",
+        "{resumed}"
+    );
     for expect in [
         format!("ran {} of {CASES} cases", in_shard - before.len()),
         format!("; {} already finished", before.len()),
@@ -574,9 +625,16 @@ fn the_readmes_slurm_recipe_survives_a_cancelled_shard_and_merges_byte_identical
         );
     }
     let after = shard_cases(&out, CANCELLED);
-    assert_eq!(after.len(), in_shard, "shard {CANCELLED}'s cases after the resume");
+    assert_eq!(
+        after.len(),
+        in_shard,
+        "shard {CANCELLED}'s cases after the resume"
+    );
     for (i, mtime) in &before {
-        assert_eq!(after[i], *mtime, "case {i}, finished before scancel, was written again");
+        assert_eq!(
+            after[i], *mtime,
+            "case {i}, finished before scancel, was written again"
+        );
     }
 
     // The cluster stops and leaves nothing running.
@@ -588,13 +646,19 @@ fn the_readmes_slurm_recipe_survives_a_cancelled_shard_and_merges_byte_identical
         String::from_utf8_lossy(&o.stderr)
     );
     let left = left_running(&cluster_dir);
-    assert!(left.is_empty(), "left running after stop-cluster.sh: {left:?}");
+    assert!(
+        left.is_empty(),
+        "left running after stop-cluster.sh: {left:?}"
+    );
 
     // The merged outputs against the one-machine run, byte for byte.
     let (merged, hidden) = files(&out);
     let (reference, ref_hidden) = files(&single);
     for f in OUTPUTS {
-        assert!(reference.contains_key(Path::new(f)), "one-machine run lacks {f}");
+        assert!(
+            reference.contains_key(Path::new(f)),
+            "one-machine run lacks {f}"
+        );
     }
     let cases = reference.keys().filter(|p| p.starts_with("cases")).count();
     assert_eq!(cases, CASES, "case files of the one-machine run");
