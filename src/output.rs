@@ -122,6 +122,35 @@ pub fn check_outputs(
             flags.join(" and ")
         );
     }
+    // Two outputs into one stream (`-` and /dev/stdout, or one FIFO twice) would interleave:
+    // compare what the paths open, by device and inode. /dev/null takes any number.
+    let stream_id = |o: &Output| -> Option<(u64, u64)> {
+        use std::os::unix::fs::MetadataExt;
+        let p = if is_stdout(o.path) {
+            Path::new("/dev/stdout")
+        } else {
+            o.path
+        };
+        let m = std::fs::metadata(p).ok()?;
+        let null = std::fs::metadata("/dev/null").ok();
+        if m.is_file() || m.is_dir() || null.is_some_and(|n| n.rdev() == m.rdev() && !m.is_file()) {
+            return None;
+        }
+        Some((m.dev(), m.ino()))
+    };
+    for (i, a) in outputs.iter().enumerate() {
+        if let Some(id) = stream_id(a) {
+            if let Some(b) = outputs[..i].iter().find(|b| stream_id(b) == Some(id)) {
+                anyhow::bail!(
+                    "{} {} and {} {}: both write into the same stream; give one of them a file name",
+                    b.flag,
+                    b.path.display(),
+                    a.flag,
+                    a.path.display()
+                );
+            }
+        }
+    }
     let files: Vec<&Output> = outputs.iter().filter(|o| !is_stdout(o.path)).collect();
     for (i, o) in files.iter().enumerate() {
         let shown = o.path.display();

@@ -260,6 +260,15 @@ fn device_nodes_are_written_in_place_and_a_full_device_is_an_error() {
         "{stderr}"
     );
     assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+
+    // `-` and /dev/stdout are one stream: refused like two `-`.
+    let out = bin()
+        .args(["run", "--duration", "0.3", "--no-rrd", "--json", "-", "--csv", "/dev/stdout"])
+        .stdout(Stdio::piped())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("same stream"), "{}", text(&out.stderr));
 }
 
 #[test]
