@@ -259,24 +259,54 @@ fn malformed_traces_are_errors_not_panics() {
 
 #[test]
 fn spawn_without_a_viewer_on_path_says_how_to_install_one() {
-    // Only meaningful where no viewer is installed; PATH is process-wide, so do not touch it.
-    let on_path = std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).any(|d| d.join("rerun").is_file()))
-        .unwrap_or(false);
-    if on_path {
-        return;
+    let hint = |msg: &str| {
+        msg.contains("pip install rerun-sdk==0.36.*") && msg.contains("cargo install rerun-cli")
+    };
+    // The command in a child process whose PATH holds no viewer, whatever this machine has
+    // installed (PATH is process-wide, so this process's own is left alone): refused before
+    // any work, with the way to install one, and nothing written.
+    let empty = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
+        .args(["run", "--spawn", "--duration", "0.1"])
+        .current_dir(empty.path())
+        .env("PATH", empty.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && hint(&stderr), "{stderr}");
+    assert_eq!(files_in(empty.path()), Vec::<String>::new());
+    // In this process, with the PATH it has: the library call itself where no viewer is on
+    // it; where one is, spawning it from a test would open a window, so only the sink check
+    // that must find it runs, and the test says so.
+    let viewer = std::env::var_os("PATH").and_then(|p| {
+        std::env::split_paths(&p)
+            .map(|d| d.join("rerun"))
+            .find(|f| f.is_file())
+    });
+    match viewer {
+        Some(path) => {
+            eprintln!(
+                "in-process spawn not tried: a viewer is on PATH ({}); checked that the sink \
+                 check finds it instead",
+                path.display()
+            );
+            record::check_sink(&record::Sink::Spawn).expect("the viewer on PATH is found");
+        }
+        None => {
+            let trace = demo::circle_run(0.1, 0.02, &[]);
+            let e = record::record(&trace, &RecordSettings::new(record::Sink::Spawn)).unwrap_err();
+            assert!(hint(&e.to_string()), "{e}");
+            let e = record::check_sink(&record::Sink::Spawn).unwrap_err();
+            assert!(hint(&e.to_string()), "{e}");
+        }
     }
-    let trace = demo::circle_run(0.1, 0.02, &[]);
-    let e = record::record(&trace, &RecordSettings::new(record::Sink::Spawn)).unwrap_err();
-    let msg = e.to_string();
-    assert!(
-        msg.contains("pip install rerun-sdk==0.36.*") && msg.contains("cargo install rerun-cli"),
-        "{msg}"
-    );
 }
 
 /// Writes a sample recording for looking at it: `SAMPLE_RRD=/tmp/x.rrd cargo test --release
-/// --test record -- --ignored write_sample`.
+/// --test record -- --ignored write_sample`. A tool, not evidence (the same recording path is
+/// tested by `a_run_is_recorded_with_every_entity_and_row` in a temporary folder): ignored
+/// because it writes a file outside the tests' temporary folders for a person to open, not
+/// because of its cost. It still checks what it wrote.
 #[test]
 #[ignore]
 fn write_sample() {
@@ -284,11 +314,16 @@ fn write_sample() {
     let trace = demo::circle_run(10.0, 0.01, &["huang", "astrom", "whipple"]);
     let s = record::record(&trace, &RecordSettings::file(&path)).unwrap();
     println!("{path}: {:?} bytes in {:?}", s.file_bytes, s.elapsed);
+    assert_eq!(s.samples, 1001);
+    assert_eq!(s.file_bytes, Some(std::fs::metadata(&path).unwrap().len()));
+    assert!(has_valid_footer(Path::new(&path)).unwrap());
 }
 
 /// Streams to a viewer that is already running: `VIEWER_URL=127.0.0.1:9877 cargo test
 /// --release --test record -- --ignored connect_to_a_running_viewer` (start one with
-/// `rerun --headless --port 9877`).
+/// `rerun --headless --port 9877`). Ignored because it needs that viewer, which the test
+/// suite cannot assume installed; `connect_without_a_viewer_fails_fast_with_a_hint` covers
+/// the other side.
 #[test]
 #[ignore]
 fn connect_to_a_running_viewer() {
