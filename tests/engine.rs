@@ -841,6 +841,19 @@ fn the_two_mass_skate_lifts_its_rear_wheel_and_tips_over_the_front_one() {
     // Measured -2.7 % (the soft front contact takes a few steps to load); 2.2 times that.
     assert!(err.abs() < 0.06, "{err}");
     assert!(fell.is_some_and(|t| t < 0.6), "{fell:?}");
+    let text = readme::text();
+    readme::figure(&text, "(pitch after 40 ms")
+        .check("the tms pitch deficit at 40 ms (%)", -100.0 * err);
+    // What the default settling does to it, as the README says.
+    let settled = Engine::new(&b, &EngineSettings::default(), &init).expect("engine");
+    eprintln!(
+        "tms with the contacts settled: pitch {:.4} rad at t = 0",
+        settled.state().pitch
+    );
+    readme::figure(&text, "lets this bicycle pitch").check(
+        "the tms pitch at t = 0 after settling (rad)",
+        settled.state().pitch,
+    );
 }
 
 /// Speed in [lo, hi] where `f` changes sign, by bisection.

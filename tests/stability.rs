@@ -1,6 +1,7 @@
 //! The `stability` study (release mode): the identification on synthetic signals with known
-//! eigenvalues and on the linear Whipple model's own free response, the JSON shape, and a
-//! CI-sized check of the engine's weave and capsize speeds against Meijaard et al. (2007).
+//! eigenvalues and on the linear Whipple model's own free response, the JSON shape, and the
+//! engine's weave and capsize speeds against Meijaard et al. (2007) at the study's default
+//! step and at the README's `--dt-study` steps, each figure read from README.md.
 
 use bikecheck::analytic::whipple::{Complex, WhippleModel};
 use bikecheck::bicycle::presets;
@@ -8,6 +9,9 @@ use bikecheck::stability::identify::{classify, fit_recurrence};
 use bikecheck::stability::{
     critical_near, identify_at, Critical, StabilityArgs, StudyError, StudySettings,
 };
+
+#[path = "support/readme.rs"]
+mod readme;
 
 /// Meijaard et al. (2007) weave and capsize speeds of the benchmark, m/s.
 const WEAVE: f64 = 4.29238253634111;
@@ -137,6 +141,23 @@ fn a_bicycle_that_cannot_stand_on_one_sided_contact_is_explained_not_run() {
         msg.contains(&format!("weave speed {weave:.4} m/s")),
         "{msg}"
     );
+    // The README's figures: the static rear load, the scene's weave speed and the pure
+    // skate's (the preset, without the scene's small wheels and inertias).
+    let mp = skate.mass_properties();
+    let (rear, _) = mp.static_wheel_loads(skate.wheelbase, skate.gravity);
+    let pure = WhippleModel::from_bicycle(&presets::tms())
+        .unwrap()
+        .weave_speed()
+        .unwrap();
+    eprintln!(
+        "tms: static rear load {rear:.3} N, weave speed {weave:.4} m/s (pure skate {pure:.4})"
+    );
+    let text = readme::text();
+    readme::figure(&text, "reports the negative static rear load (")
+        .check("the tms static rear load (N)", rear);
+    readme::figure(&text, "critical speeds for the scene's bicycle (weave")
+        .check("the tms scene's weave speed", weave);
+    readme::figure(&text, "from the pure skate's").check("the pure skate's weave speed", pure);
 }
 
 #[test]
@@ -176,52 +197,74 @@ fn json_has_exactly_the_issue_keys() {
     assert!(j["engine"]["weave_speed"].is_null() && j["engine"]["capsize_speed"].is_null());
 }
 
-/// CI-sized check of both critical speeds: root finding from a bracket of +-0.5 % around the
-/// published values, every evaluation a fresh engine run, with the study's step-tied contact.
-/// The errors are first order in dt (`bikecheck stability --dt-study`); to keep CI short the
-/// check runs at 0.5 ms, 4 times the study's default step, where both are still within 0.1 %
-/// (measured +0.064 % and -0.028 % with this test's 6 s window).
+/// The `--dt-study` figures of the README: both critical speeds at 0.5 ms and 0.25 ms, root
+/// finding from a bracket of +-0.5 % around the published values, every evaluation a fresh
+/// engine run with the study's own settings (step-tied contact, 8 s window, root tolerance
+/// 1e-5 m/s), as `--dt-study` runs them. The errors are first order in dt: halving the step
+/// halves them (measured ratios 2.009 and 2.014). The 0.125 ms figure would take 40 s more
+/// and the README gives it as an example run.
 #[test]
-fn engine_critical_speeds_match_the_benchmark_within_0_1_percent() {
+fn engine_critical_speeds_converge_to_the_benchmark_at_first_order() {
     let b = presets::benchmark();
-    let st = StudySettings {
-        dt: 5e-4,
-        window: 6.0,
-        root_tolerance: 1e-4,
-        max_evaluations: 6,
-        ..Default::default()
+    let at = |dt: f64| {
+        let st = StudySettings {
+            dt,
+            ..Default::default()
+        };
+        let find = |which, centre| {
+            critical_near(&b, &st, which, centre, 0.005, &|| {})
+                .expect("engine runs")
+                .expect("bracketed")
+        };
+        let t = std::time::Instant::now();
+        let (w, c) = rayon::join(
+            || find(Critical::Weave, WEAVE),
+            || find(Critical::Capsize, CAPSIZE),
+        );
+        let (ew, ec) = ((w.speed - WEAVE) / WEAVE, (c.speed - CAPSIZE) / CAPSIZE);
+        eprintln!(
+            "dt {} ms: weave {:.6} m/s ({:+.4} %, {} runs), capsize {:.6} m/s ({:+.4} %, {} runs), {:.1} s",
+            dt * 1e3,
+            w.speed,
+            100.0 * ew,
+            w.evaluations,
+            c.speed,
+            100.0 * ec,
+            c.evaluations,
+            t.elapsed().as_secs_f64()
+        );
+        (ew, ec)
     };
-    let t = std::time::Instant::now();
-    let find = |which, centre| {
-        critical_near(&b, &st, which, centre, 0.005, &|| {})
-            .expect("engine runs")
-            .expect("bracketed")
-    };
-    let (w, c) = rayon::join(
-        || find(Critical::Weave, WEAVE),
-        || find(Critical::Capsize, CAPSIZE),
-    );
-    let (ew, ec) = ((w.speed - WEAVE) / WEAVE, (c.speed - CAPSIZE) / CAPSIZE);
-    eprintln!(
-        "dt 0.5 ms: weave {:.6} m/s ({:+.4} %, {} runs), capsize {:.6} m/s ({:+.4} %, {} runs), {:.1} s",
-        w.speed,
-        100.0 * ew,
-        w.evaluations,
-        c.speed,
-        100.0 * ec,
-        c.evaluations,
-        t.elapsed().as_secs_f64()
-    );
-    assert!(ew.abs() < 1e-3, "weave {ew}");
-    assert!(ec.abs() < 1e-3, "capsize {ec}");
+    let coarse = at(5e-4);
+    let fine = at(2.5e-4);
+    let ratios = [coarse.0 / fine.0, coarse.1 / fine.1];
+    eprintln!("error ratios 0.5 ms / 0.25 ms: {ratios:.3?}");
+    for r in ratios {
+        assert!((r - 2.0).abs() < 0.1, "first order: {ratios:?}");
+    }
+    let text = readme::text();
+    let q = readme::after(&text, "at 0.5 ms", 2);
+    q[0].check("the weave speed error at 0.5 ms (%)", 100.0 * coarse.0);
+    q[1].check("the capsize speed error at 0.5 ms (%)", 100.0 * coarse.1);
+    let q = readme::after(&text, "at 0.25 ms", 2);
+    q[0].check("the weave speed error at 0.25 ms (%)", 100.0 * fine.0);
+    q[1].check("the capsize speed error at 0.25 ms (%)", 100.0 * fine.1);
+    let q = readme::figure(&text, "their ratio,");
+    for r in ratios {
+        q.check("the error ratio 0.5 ms / 0.25 ms", r);
+    }
 }
 
+/// `bikecheck stability` at its default step, on a grid of 6 speeds instead of the default
+/// 25 (18 s instead of 27 s on 2 cores): the critical speeds are the same, the root finding
+/// refining each to 1e-5 m/s from whichever grid pair brackets it, and 5 m/s is on both
+/// grids. It holds the README's figures for the default study and checks the recording.
 #[test]
-fn the_study_recording_decodes_with_the_locus_series() {
+fn the_default_study_holds_the_readme_figures_and_its_recording_decodes() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("stability.rrd");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
-        .args(["stability", "--speeds", "4:6.5:0.5", "--rrd"])
+        .args(["stability", "--speeds", "4:6.5:0.5", "--json", "--rrd"])
         .arg(&rrd)
         .output()
         .unwrap();
@@ -230,6 +273,56 @@ fn the_study_recording_decodes_with_the_locus_series() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (ws, cs) = (
+        j["engine"]["weave_speed"].as_f64().unwrap(),
+        j["engine"]["capsize_speed"].as_f64().unwrap(),
+    );
+    let row = j["speeds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| (r["speed"].as_f64().unwrap() - 5.0).abs() < 0.01)
+        .expect("the 5 m/s row");
+    let eig = |key: &str| -> Vec<Complex> {
+        row[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| Complex::new(e["re"].as_f64().unwrap(), e["im"].as_f64().unwrap()))
+            .collect()
+    };
+    let (engine, theory) = (
+        classify(&eig("engine_eigenvalues")),
+        classify(&eig("theory_eigenvalues")),
+    );
+    let (we, wt) = (engine.weave.unwrap(), theory.weave.unwrap());
+    let (weave_re, weave_im) = ((we.re - wt.re).abs(), (we.im - wt.im).abs() / wt.im);
+    let capsize = (engine.capsize.unwrap() - theory.capsize.unwrap()).abs();
+    eprintln!(
+        "default study: weave speed {ws:.6} m/s ({:+.4} %), capsize speed {cs:.6} m/s ({:+.4} %); at 5 m/s weave off by {weave_re:.5} 1/s (real) and {:.4} % (imaginary), capsize by {capsize:.5} 1/s",
+        100.0 * (ws - WEAVE) / WEAVE,
+        100.0 * (cs - CAPSIZE) / CAPSIZE,
+        100.0 * weave_im
+    );
+    // The README's sentence, in order: weave speed, its error, capsize speed, its error, the
+    // theory's two, the time and cores it took (not checked: the machine's), the speed of the
+    // eigenvalue comparison, the weave's real error, the "1" of "1/s", its imaginary error,
+    // the capsize error.
+    let q = readme::after(&readme::text(), "step, see below): weave speed", 13);
+    q[0].check("the default study's weave speed", ws);
+    q[1].check("its error (%)", 100.0 * (ws - WEAVE) / WEAVE);
+    q[2].check("the default study's capsize speed", cs);
+    q[3].check("its error (%)", 100.0 * (cs - CAPSIZE) / CAPSIZE);
+    q[4].check("the theory's weave speed", WEAVE);
+    q[5].check("the theory's capsize speed", CAPSIZE);
+    q[8].check("the speed of the eigenvalue comparison", 5.0);
+    q[9].check("the weave's real part error at 5 m/s (1/s)", weave_re);
+    q[11].check(
+        "the weave's imaginary part error at 5 m/s (%)",
+        100.0 * weave_im,
+    );
+    q[12].check("the capsize eigenvalue error at 5 m/s (1/s)", capsize);
     let contents = bikecheck::record::read_rrd(&rrd).unwrap();
     // Speed is no timeline (a duration timeline showed 4.25 m/s as "+4.25s"): the plots are
     // 2D views whose x axis is speed, labelled in m/s.
@@ -315,12 +408,14 @@ fn step_tied_contact_errors_halve_with_the_step() {
     eprintln!(
         "weave error at 0.5 ms: re {re1:.5} 1/s, im {im1:.5}; at 0.25 ms: re {re2:.5}, im {im2:.5}"
     );
+    // Measured ratios 2.007 (real) and 2.000 (imaginary): first order to 0.4 %.
     for (coarse, fine) in [(re1, re2), (im1, im2)] {
         let ratio = coarse / fine;
         assert!(
-            (1.6..2.5).contains(&ratio),
+            (1.9..2.1).contains(&ratio),
             "error ratio {ratio} ({coarse} -> {fine})"
         );
     }
+    // Measured 1.22e-3.
     assert!(im2 < 1.5e-3, "{im2}");
 }
