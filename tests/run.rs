@@ -7,6 +7,9 @@ use bikecheck::run::{self, RunOptions};
 use bikecheck::scene::{self, LoadedScene};
 use std::process::Command;
 
+#[path = "support/readme.rs"]
+mod readme;
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_bikecheck"))
 }
@@ -87,21 +90,22 @@ fn whipple_agrees_with_the_engine_where_it_should() {
         .1;
     let e = roll_rel_rms(text, "whipple");
     assert!(e < 0.03, "benchmark 5 m/s whipple roll relative RMS {e}");
-    // Default scene at 2 deg, closed loop.
+    // Default scene at 2 deg, closed loop: measured 0.19 % (the README's figure, held to its
+    // digits by tests/readme_figures.rs); here within 2.5 times that.
     let text = scene::EMBEDDED[0].1;
     let e = roll_rel_rms(text, "whipple");
-    assert!(e < 0.03, "default scene whipple roll relative RMS {e}");
+    assert!(e < 0.005, "default scene whipple roll relative RMS {e}");
 }
 
 /// Replay, the engine's measured steer fed to each model, in the default scene. The huang
 /// bicycle with its steer prescribed is an inverted pendulum (roll pole about +3.1 1/s), so a
 /// single prediction over 10 s amplifies any mismatch by e^31: the one-shot replay error is
 /// astronomical for every model, Whipple included, and says nothing about the models.
-/// Restarted from the engine's state every second (models.replay_horizon = 1), the error
+/// Restarted from the engine's state every H seconds (models.replay_horizon = H), the error
 /// grows with the horizon at about the rate of the unstable pole. Against the exact nonlinear
-/// model fed the same steer, Whipple's prediction is within 1 % at 1 s (measured 0.49 %): the
-/// 4.0 % it shows against the engine is mostly the engine's own error, amplified by the same
-/// pole.
+/// model fed the same steer, Whipple's 1 s prediction is far closer than against the engine:
+/// most of what it shows against the engine is the engine's own error, amplified by the same
+/// pole. Every figure the README quotes for this is read from it and held to its digits.
 #[test]
 fn replay_in_the_default_scene_restarted_every_second() {
     let base = scene::EMBEDDED[0].1.replace(
@@ -109,41 +113,81 @@ fn replay_in_the_default_scene_restarted_every_second() {
         "drive = \"replay\"\nreplay_horizon = HORIZON",
     );
     assert!(base.contains("replay_horizon"));
-    let at = |h: f64| roll_rel_rms(&base.replace("HORIZON", &h.to_string()), "whipple");
-    let (e05, e1, e2) = (at(0.5), at(1.0), at(2.0));
-    let one_shot = roll_rel_rms(&base.replace("HORIZON", "10.0"), "whipple");
-    eprintln!(
-        "whipple replay roll relative RMS: horizon 0.5 s {e05:.4}, 1 s {e1:.4}, 2 s {e2:.4}, \
-         10 s (one shot) {one_shot:.3e}"
-    );
-    assert!(e1 < 0.06, "1 s horizon: {e1}");
-    let exact = |h: f64| {
+    let run_at = |h: f64, extra: &str| {
         let text = base.replace("HORIZON", &h.to_string()).replace(
             "drive = \"replay\"",
-            "drive = \"replay\"\nreference = \"whipple_nonlinear\"",
+            &format!("drive = \"replay\"\n{extra}"),
         );
         let s = scene::parse(&text, "test.toml", std::path::Path::new(".")).unwrap();
-        let out = run::run(&s, &RunOptions::default()).unwrap();
-        let w = out
-            .models
-            .iter()
-            .find(|m| m.name == "whipple")
-            .unwrap()
-            .metrics["roll"]
-            .relative_rms;
-        (w, out.engine_reference.unwrap().states["roll"].relative_rms)
+        run::run(&s, &RunOptions::default()).unwrap()
     };
-    let (w1, engine1) = exact(1.0);
-    eprintln!("1 s horizon: whipple against whipple_nonlinear {w1:.4}, the engine's own error {engine1:.4}");
-    assert!(w1 < 0.01 && w1 < 0.5 * e1, "{w1} vs {e1}");
-    assert!(engine1 < 0.06, "{engine1}");
-    assert!(
-        e05 < e1 && e1 < e2 && e2 < one_shot,
-        "{e05} {e1} {e2} {one_shot}"
+    let roll = |out: &run::RunOutput, model: &str| {
+        out.models.iter().find(|m| m.name == model).unwrap().metrics["roll"]
+    };
+    let horizons = [0.5, 1.0, 2.0];
+    let runs: Vec<run::RunOutput> = horizons.iter().map(|&h| run_at(h, "")).collect();
+    let one_shot = run_at(10.0, "");
+    let rel =
+        |model: &str| -> Vec<f64> { runs.iter().map(|o| roll(o, model).relative_rms).collect() };
+    let (whipple, astrom, huang) = (rel("whipple"), rel("astrom"), rel("huang"));
+    let whipple_one = roll(&one_shot, "whipple");
+    let huang_departs = roll(&runs[0], "huang").divergence_time;
+    eprintln!(
+        "roll relative RMS at horizons {horizons:?} s: whipple {whipple:.4?}, astrom {astrom:.4?}, huang {huang:.4?}; \
+         whipple one shot {:.3e} (diverges at {:?} s); huang's roll first off by its tolerance at {huang_departs:?} s (H = 0.5 s)",
+        whipple_one.relative_rms, whipple_one.divergence_time
     );
+    let exact = run_at(1.0, "reference = \"whipple_nonlinear\"");
+    let (w1, engine1) = (
+        roll(&exact, "whipple").relative_rms,
+        exact.engine_reference.as_ref().unwrap().states["roll"].relative_rms,
+    );
+    eprintln!("1 s horizon: whipple against whipple_nonlinear {w1:.4}, the engine's own error {engine1:.4}");
+    // The claims: the error grows with the horizon for every model, and against the exact
+    // model Whipple's prediction is far better than against the engine.
+    for errs in [&whipple, &astrom, &huang] {
+        assert!(errs[0] < errs[1] && errs[1] < errs[2], "{errs:?}");
+    }
+    assert!(whipple[2] < whipple_one.relative_rms);
+    assert!(w1 < 0.5 * whipple[1], "{w1} vs {}", whipple[1]);
     // Doubling the horizon multiplies the error by roughly e^(3.1 s^-1 * extra time); at
     // least by e^(0.5 * 3.1 * 0.5) between 0.5 and 1 s.
-    assert!(e1 / e05 > (0.5_f64 * 3.1 * 0.5).exp(), "{e05} -> {e1}");
+    assert!(
+        whipple[1] / whipple[0] > (0.5_f64 * 3.1 * 0.5).exp(),
+        "{whipple:?}"
+    );
+    // The README's figures, in the order it gives them (the H = 0.5 s, 1 s, 2 s and 10 s of
+    // the sentence are the horizons, read too).
+    let text = readme::text();
+    let q = readme::after(&text, "Whipple's roll relative RMS is", 11);
+    for (k, h) in horizons.iter().enumerate() {
+        q[2 * k + 1].check("a horizon (s)", *h);
+        q[2 * k].check("whipple's replay roll error (%)", 100.0 * whipple[k]);
+    }
+    q[6].check(
+        "whipple's one-shot replay roll error (%)",
+        100.0 * whipple_one.relative_rms,
+    );
+    q[7].check("the one-shot horizon (s)", 10.0);
+    q[8].check(
+        "whipple's one-shot divergence time (s)",
+        whipple_one.divergence_time.unwrap(),
+    );
+    // "Astrom 0.29 / 0.69 / 12 %; Huang 38 / 169 / 3600 % (eq 17 ... departs within 0.3 s)".
+    let q = readme::after(&text, "; Astrom", 8);
+    for k in 0..3 {
+        q[k].check("astrom's replay roll error (%)", 100.0 * astrom[k]);
+        q[k + 3].check("huang's replay roll error (%)", 100.0 * huang[k]);
+    }
+    q[6].check("the 17 of eq 17", 17.0);
+    q[7].check(
+        "huang's departure time at H = 0.5 s (s)",
+        huang_departs.unwrap(),
+    );
+    readme::figure(&text, "Whipple's 1 s prediction is within").check(
+        "whipple's 1 s prediction against whipple_nonlinear (%)",
+        100.0 * w1,
+    );
 }
 
 /// Restarting a model from its own one-shot trajectory at every `every`-th sample must give
@@ -251,16 +295,41 @@ fn small_angle_models_error_grows_with_the_initial_lean() {
         )
         .replace("duration = 10.0", "duration = 5.0")
     };
-    // Huang's eq 17 with the contact-line I_xx (`huang`) is the exception, measured and
-    // reported rather than asserted: its error is dominated by a lean-independent part (eq 17
-    // has no steer-rate term) and is 19.9 / 19.0 / 18.8 % at 2 / 10 / 20 deg over 10 s.
+    // One run per lean, every model read from it.
+    let runs: Vec<run::RunOutput> = [2.0, 10.0, 20.0]
+        .iter()
+        .map(|d| {
+            let s = scene::parse(&lean(*d), "test.toml", std::path::Path::new(".")).unwrap();
+            run::run(&s, &RunOptions::default()).unwrap()
+        })
+        .collect();
+    let errs = |model: &str| -> Vec<f64> {
+        runs.iter()
+            .map(|o| {
+                o.models.iter().find(|m| m.name == model).unwrap().metrics["roll"].relative_rms
+            })
+            .collect()
+    };
     for model in ["whipple", "astrom", "huang_as_published"] {
-        let errs: Vec<f64> = [2.0, 10.0, 20.0]
-            .iter()
-            .map(|d| roll_rel_rms(&lean(*d), model))
-            .collect();
-        assert!(errs[0] < errs[1] && errs[1] < errs[2], "{model}: {errs:?}");
+        let e = errs(model);
+        eprintln!("{model}: roll relative RMS at 2 / 10 / 20 deg over 5 s {e:.4?}");
+        assert!(e[0] < e[1] && e[1] < e[2], "{model}: {e:?}");
     }
+    // Huang's eq 17 with the contact-line I_xx (`huang`) is the exception: its error is
+    // dominated by a part that does not depend on the lean (eq 17 has no steer-rate term):
+    // measured 19.8 / 19.4 / 18.7 %, within 5.8 % of itself from 2 to 20 deg; held to 2.6
+    // times that spread.
+    let e = errs("huang");
+    let (hi, lo) = (
+        e.iter().cloned().fold(0.0, f64::max),
+        e.iter().cloned().fold(f64::INFINITY, f64::min),
+    );
+    let spread = hi / lo - 1.0;
+    eprintln!(
+        "huang: roll relative RMS at 2 / 10 / 20 deg over 5 s {e:.4?} (spread {:.1} %)",
+        100.0 * spread
+    );
+    assert!(spread < 0.15, "{e:?}");
 }
 
 #[test]
