@@ -73,11 +73,14 @@ fn mean_speed(h: &[EngineState]) -> f64 {
     h.iter().map(|s| s.speed).sum::<f64>() / h.len() as f64
 }
 
+/// Two numbers: an eigenvalue (re, im), 1/s, or its errors (re, im), relative.
+type Pair = (f64, f64);
+
 /// The fitted eigenvalues against the benchmark's linear Whipple eigenvalues at `speed`, each
 /// theory eigenvalue paired with the nearest fitted one: (theory, fitted, error), the error of
 /// a complex pair being its real and imaginary parts' relative errors and of a real mode its
 /// relative error. Printed; the caller asserts.
-fn against_whipple(eigs: &[(f64, f64)], speed: f64) -> Vec<((f64, f64), (f64, f64), (f64, f64))> {
+fn against_whipple(eigs: &[(f64, f64)], speed: f64) -> Vec<(Pair, Pair, Pair)> {
     let model = WhippleModel::from_bicycle(&presets::benchmark()).unwrap();
     let rows: Vec<_> = model
         .eigenvalues(speed)
