@@ -794,9 +794,8 @@ fn huang_preset_runs() {
 /// m (g - alpha d) = N give alpha = m g d / (I_c + m d^2), d the mass centre's lead over the
 /// front contact and I_c the pitch inertia about the mass centre; then it falls.
 ///
-/// The contacts are not settled at t = 0 here: settling looks for a contact equilibrium,
-/// which this bicycle has none of, and the default settling lets it pitch by 0.15 rad (the
-/// rear tyre 15 cm up) before t = 0.
+/// The contacts are not settled at t = 0 here; the default settling, which looks for a
+/// two-contact equilibrium this bicycle has none of, must start it exactly so.
 #[test]
 fn the_two_mass_skate_lifts_its_rear_wheel_and_tips_over_the_front_one() {
     let b = bikecheck::scene::resolve_bicycle_spec("scene:tms").unwrap();
@@ -847,16 +846,16 @@ fn the_two_mass_skate_lifts_its_rear_wheel_and_tips_over_the_front_one() {
     let text = readme::text();
     readme::figure(&text, "(pitch after 40 ms")
         .check("the tms pitch deficit at 40 ms (%)", -100.0 * err);
-    // What the default settling does to it, as the README says.
+    // The default settling finds no two-contact equilibrium to settle into and starts the
+    // bicycle as built: exactly the unsettled start (it once tipped it 0.15 rad before t = 0).
     let settled = Engine::new(&b, &EngineSettings::default(), &init).expect("engine");
+    let unsettled = Engine::new(&b, &s, &init).expect("engine");
     eprintln!(
         "tms with the contacts settled: pitch {:.4} rad at t = 0",
         settled.state().pitch
     );
-    readme::figure(&text, "lets this bicycle pitch").check(
-        "the tms pitch at t = 0 after settling (rad)",
-        settled.state().pitch,
-    );
+    assert_eq!(settled.state().pitch, unsettled.state().pitch);
+    assert_eq!(settled.state().rear_normal_force, 0.0);
 }
 
 /// Speed in [lo, hi] where `f` changes sign, by bisection.

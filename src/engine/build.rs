@@ -616,8 +616,12 @@ pub(crate) fn build(
         dofs,
         model,
     };
-    if s.settle_contacts {
-        settle_contacts(&mut scene)?;
+    if s.settle_contacts && !settle_contacts(&mut scene)? {
+        // Not resting on both tyres: build it again, unsettled, so that nothing of the pinned
+        // steps (poses, warm-start impulses) remains.
+        let mut unsettled = *s;
+        unsettled.settle_contacts = false;
+        return build(b, &unsettled, init);
     }
     Ok(scene)
 }
@@ -637,7 +641,10 @@ const SETTLE_STEPS: usize = 4000;
 /// rear contact) so that each tyre sits at the depth the step left it at. When the depths stop
 /// changing (1e-11 m) and the contact forces neither (1e-9 relative) the contact impulses the solver will warm-start from are the ones that
 /// hold the initial state, and the depths are the equilibrium's. Time does not advance.
-fn settle_contacts(scene: &mut Scene) -> Result<(), EngineError> {
+///
+/// Returns false, having stopped at once, when a tyre carries nothing or rises after a pinned
+/// step: the bicycle is not resting on both tyres and the caller starts it unsettled.
+fn settle_contacts(scene: &mut Scene) -> Result<bool, EngineError> {
     use super::convert::iso_from_g;
     use super::measure;
     let fail = |what: &str| EngineError::Engine(format!("contact settling: {what}"));
@@ -704,6 +711,11 @@ fn settle_contacts(scene: &mut Scene) -> Result<(), EngineError> {
             .max((load[1] - last_load[1]).abs())
             / load[0].abs().max(load[1].abs()).max(1e-300);
         last_load = load;
+        // A tyre that carries nothing or rises is not resting on the ground (the TMS bicycle:
+        // its static rear load is negative): there is no two-contact equilibrium to settle
+        // into, and following the rising tyre would tip the bicycle before t = 0. Start it as
+        // built, untouched.
+        let resting = load[0] > 0.0 && load[1] > 0.0 && now[0] <= 0.0 && now[1] <= 0.0;
         // Back to the initial state, displaced rigidly to the tyres' depths: down by the
         // rear's, pitched about the rear contact by the difference.
         let pitch = -(depth[1] - depth[0]) / length;
@@ -736,11 +748,14 @@ fn settle_contacts(scene: &mut Scene) -> Result<(), EngineError> {
         }
         mb.forward_kinematics(&world.bodies, true);
         mb.update_rigid_bodies(&mut world.bodies, true);
+        if !resting {
+            return Ok(false);
+        }
         if change < 1e-11 && load_change < 1e-9 {
-            return Ok(());
+            return Ok(true);
         }
     }
-    Ok(())
+    Ok(true)
 }
 
 /// An experiment, not part of the engine: the same bodies, tyres and initial state with rapier
