@@ -125,3 +125,41 @@ fn the_default_run_figures_quoted_in_the_prose_hold() {
         residual("eq18_with_front_normal"),
     );
 }
+
+/// "the linear Whipple model's error grows with the cube of the lean (... about 8 times
+/// smaller for half the commanded lean), while Astrom's does not shrink with the lean": the
+/// default scene at its commanded lean and at half of it, the analytic models against
+/// `whipple_nonlinear`.
+#[test]
+fn the_linear_models_small_angle_error_scales_as_the_readme_says() {
+    let scene = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/huang_balance.toml"),
+    )
+    .unwrap();
+    assert!(scene.contains("amplitude = 0.05"), "the default scene's lean command changed");
+    let dir = tempfile::tempdir().unwrap();
+    let rms = |amplitude: &str| {
+        let p = dir.path().join(format!("a{amplitude}.toml"));
+        std::fs::write(&p, scene.replace("amplitude = 0.05", &format!("amplitude = {amplitude}")))
+            .unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
+            .arg("run")
+            .arg(&p)
+            .args(["--no-rrd", "--analytic-only", "--reference", "whipple_nonlinear", "--json", "-"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let roll = |m: &str| j["models"][m]["states"]["roll"]["rms_error"].as_f64().unwrap();
+        (roll("whipple"), roll("astrom"))
+    };
+    let (w1, a1) = rms("0.05");
+    let (w2, a2) = rms("0.025");
+    let ratio = w1 / w2;
+    eprintln!("whipple roll error {w1:.3e} -> {w2:.3e} rad (ratio {ratio:.2}); astrom {a1:.3e} -> {a2:.3e}");
+    let text = readme::text();
+    readme::figure(&text, "(its small-angle error: about").check("the whipple error ratio", ratio);
+    // A cube law gives 8; 6 to 10.5 leaves room for the 2 deg release, which is not halved.
+    assert!((6.0..10.5).contains(&ratio), "{ratio}");
+    assert!(a2 > 0.7 * a1, "astrom's error shrank with the lean: {a1:.3e} -> {a2:.3e}");
+}

@@ -137,19 +137,12 @@ fn replay_in_the_default_scene_restarted_every_second() {
          whipple one shot {:.3e} (diverges at {:?} s); huang's roll first off by its tolerance at {huang_departs:?} s (H = 0.5 s)",
         whipple_one.relative_rms, whipple_one.divergence_time
     );
-    let exact = run_at(1.0, "reference = \"whipple_nonlinear\"");
-    let (w1, engine1) = (
-        roll(&exact, "whipple").relative_rms,
-        exact.engine_reference.as_ref().unwrap().states["roll"].relative_rms,
-    );
-    eprintln!("1 s horizon: whipple against whipple_nonlinear {w1:.4}, the engine's own error {engine1:.4}");
     // The claims: the error grows with the horizon for every model, and against the exact
     // model Whipple's prediction is far better than against the engine.
     for errs in [&whipple, &astrom, &huang] {
         assert!(errs[0] < errs[1] && errs[1] < errs[2], "{errs:?}");
     }
     assert!(whipple[2] < whipple_one.relative_rms);
-    assert!(w1 < 0.5 * whipple[1], "{w1} vs {}", whipple[1]);
     // Doubling the horizon multiplies the error by roughly e^(3.1 s^-1 * extra time); at
     // least by e^(0.5 * 3.1 * 0.5) between 0.5 and 1 s.
     assert!(
@@ -183,10 +176,6 @@ fn replay_in_the_default_scene_restarted_every_second() {
     q[7].check(
         "huang's departure time at H = 0.5 s (s)",
         huang_departs.unwrap(),
-    );
-    readme::figure(&text, "Whipple's 1 s prediction is within").check(
-        "whipple's 1 s prediction against whipple_nonlinear (%)",
-        100.0 * w1,
     );
 }
 
@@ -294,7 +283,11 @@ fn small_angle_models_error_grows_with_the_initial_lean() {
             &format!("roll = {}", deg.to_radians()),
         )
         .replace("duration = 10.0", "duration = 5.0")
+        // The release alone: without the default's weaving command, which would otherwise
+        // set the lean.
+        .replace("roll_setpoint = {", "# roll_setpoint = {")
     };
+    assert!(lean(2.0).contains("# roll_setpoint"), "the default scene's lean command moved");
     // One run per lean, every model read from it.
     let runs: Vec<run::RunOutput> = [2.0, 10.0, 20.0]
         .iter()
