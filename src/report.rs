@@ -500,22 +500,23 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
     if let (Some(e), Some(nl), Ok(_)) = (&out.engine, nonlinear, &out.engine_reference) {
         // The engine's own error: engine minus the exact model.
         let t = &nl.trajectory;
-        let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        // Up to where the exact model stopped, if it did.
+        let both = until(&idx, t.len().min(e.states.len()));
         for (state, unit) in [
             ("roll", "rad"),
             ("roll_rate", "rad/s"),
             ("steer", "rad"),
             ("yaw", "rad"),
         ] {
-            let vals = idx
+            let vals = both
                 .iter()
                 .map(|&k| {
                     let s = &e.states[k];
                     let (a, b) = match state {
-                        "roll" => (s.roll, get(&t.roll, k)),
-                        "roll_rate" => (s.roll_rate, get(&t.roll_rate, k)),
-                        "steer" => (s.steer, get(&t.steer, k)),
-                        _ => (s.yaw, get(&t.yaw, k)),
+                        "roll" => (s.roll, t.roll[k]),
+                        "roll_rate" => (s.roll_rate, t.roll_rate[k]),
+                        "steer" => (s.steer, t.steer[k]),
+                        _ => (s.yaw, t.yaw[k]),
                     };
                     a - b
                 })
@@ -524,62 +525,67 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         }
     }
     if let Some(r) = nonlinear.and_then(|m| m.nonlinear.as_ref()) {
-        let force =
-            |k: usize, f: &dyn Fn(&crate::analytic::whipple_nonlinear::NonlinearSample) -> f64| {
-                r.samples.get(k).map_or(f64::NAN, f)
-            };
+        let force = |f: &dyn Fn(&crate::analytic::whipple_nonlinear::NonlinearSample) -> f64| {
+            until(&idx, r.samples.len())
+                .iter()
+                .map(|&k| f(&r.samples[k]))
+                .collect()
+        };
         add(
             "plot/contact/normal_force/rear_whipple_nonlinear".into(),
             "rear",
             "N",
-            idx.iter()
-                .map(|&k| force(k, &|s| s.rear_force.normal))
-                .collect(),
+            force(&|s| s.rear_force.normal),
         );
         add(
             "plot/contact/normal_force/front_whipple_nonlinear".into(),
             "front",
             "N",
-            idx.iter()
-                .map(|&k| force(k, &|s| s.front_force.normal))
-                .collect(),
+            force(&|s| s.front_force.normal),
         );
     }
     let mut ghost_poses = Vec::new();
     for m in &out.models {
         let t = &m.trajectory;
-        let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        // A model that stopped early (its state overflowed) has fewer samples: its series and
+        // its ghost end there (the recorder takes them shorter than the time grid).
+        let own = until(&idx, t.len());
+        let series = |v: &Vec<f64>| own.iter().map(|&k| v[k]).collect::<Vec<f64>>();
         add(
             format!("plot/roll/{}", m.name),
             &m.name,
             "rad",
-            idx.iter().map(|&k| get(&t.roll, k)).collect(),
+            series(&t.roll),
         );
         add(
             format!("plot/steer/{}", m.name),
             &m.name,
             "rad",
-            idx.iter().map(|&k| get(&t.steer, k)).collect(),
+            series(&t.steer),
         );
         add(
             format!("plot/yaw/{}", m.name),
             &m.name,
             "rad",
-            idx.iter().map(|&k| get(&t.yaw, k)).collect(),
+            series(&t.yaw),
         );
         if !t.steer_torque.is_empty() {
             add(
                 format!("plot/steer_torque/{}", m.name),
                 &m.name,
                 "N m",
-                idx.iter().map(|&k| get(&t.steer_torque, k)).collect(),
+                until(&idx, t.steer_torque.len())
+                    .iter()
+                    .map(|&k| t.steer_torque[k])
+                    .collect(),
             );
         }
         let against_itself = m.name == crate::analytic::whipple_nonlinear::NAME
             && out.scene.scene.models.reference == crate::scene::Reference::WhippleNonlinear;
         if let Some(r) = reference.as_ref().filter(|_| !against_itself) {
+            let both = until(&idx, t.len().min(r.len()));
             for (state, f, g) in [("roll", &t.roll, &r.roll), ("yaw", &t.yaw, &r.yaw)] {
-                let vals = idx.iter().map(|&k| get(f, k) - get(g, k)).collect();
+                let vals = both.iter().map(|&k| f[k] - g[k]).collect();
                 add(
                     format!("plot/error/{}/{state}", m.name),
                     &m.name,
@@ -591,9 +597,8 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         // Ghosts stand on both wheels: the exact pitch for their roll and steer, each solve
         // warm-started from the previous sample's.
         let mut pitch = 0.0;
-        let poses = idx
+        let poses = own
             .iter()
-            .filter(|&&k| k < t.len())
             .map(|&k| {
                 let q = Configuration {
                     x: t.x[k],
@@ -653,6 +658,12 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         events: out.events.clone(),
         summary: summary_table(out),
     }
+}
+
+/// The logged sample indices `idx` below `len`: the logged grid of a series that ends after
+/// `len` samples (a model that stopped early).
+fn until(idx: &[usize], len: usize) -> &[usize] {
+    &idx[..idx.partition_point(|&k| k < len)]
 }
 
 /// Compact number formatting for messages: at most 6 decimals, trailing zeros dropped.

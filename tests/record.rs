@@ -159,16 +159,16 @@ fn an_error_mid_recording_leaves_no_partial_file_and_does_not_panic() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.rrd");
     let mut trace = demo::circle_run(1.0, 0.02, &["huang"]);
-    // The last series is short: the 3D scene and the other plots are already in the stream
-    // when it is reached.
-    trace.plots.last_mut().unwrap().values.pop();
+    // The last series is too long (a short one is a model that stopped early, and is
+    // recorded): the 3D scene and the other plots are already in the stream when it is reached.
+    trace.plots.last_mut().unwrap().values.push(0.0);
     let e = record::record(&trace, &RecordSettings::file(&path)).unwrap_err();
     assert!(
         matches!(
             e,
             RecordError::LengthMismatch {
                 expected: 51,
-                got: 50,
+                got: 52,
                 ..
             }
         ),
@@ -205,7 +205,8 @@ fn malformed_traces_are_errors_not_panics() {
         Err(RecordError::BadTime { .. })
     ));
     let mut t = base.clone();
-    t.ghost_poses[0].1.pop();
+    let extra = t.ghost_poses[0].1[0];
+    t.ghost_poses[0].1.push(extra);
     assert!(matches!(
         record::record(&t, &settings),
         Err(RecordError::LengthMismatch { .. })

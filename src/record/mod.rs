@@ -419,8 +419,11 @@ impl Drop for PendingFile {
 /// no file behind. Non-finite poses (a run that blew up) are recorded anyway, each body held
 /// at its last finite pose, and reported in [`RecordSummary::notes`].
 ///
-/// `engine_poses` and `mass_centre` may be empty (an analytic-only run); otherwise they, each
-/// ghost and each plot series need one entry per sample time.
+/// `engine_poses` and `mass_centre` may be empty (an analytic-only run); otherwise they need
+/// one entry per sample time. Each ghost and each plot series has one entry per sample time,
+/// or fewer: a model that stopped early (its state overflowed) has entries for the first
+/// sample times only, and is logged up to there, so its ghost and its series simply end where
+/// the model stopped. More entries than sample times is an error.
 pub fn record(trace: &RunTrace, settings: &RecordSettings) -> Result<RecordSummary, RecordError> {
     let (mut summary, staged) = record_staged(trace, settings)?;
     if let Some(out) = staged {
@@ -753,10 +756,22 @@ impl Plan {
                 })
             }
         };
+        // A model's ghost may end early (the model stopped); it may not outrun the grid.
+        let check_prefix = |what: String, got: usize| {
+            if got <= n {
+                Ok(())
+            } else {
+                Err(RecordError::LengthMismatch {
+                    what,
+                    expected: n,
+                    got,
+                })
+            }
+        };
         check("engine_poses".into(), trace.engine_poses.len(), true)?;
         check("mass_centre".into(), trace.mass_centre.len(), true)?;
         for (name, poses) in &trace.ghost_poses {
-            check(format!("ghost_poses[{name}]"), poses.len(), false)?;
+            check_prefix(format!("ghost_poses[{name}]"), poses.len())?;
         }
         let mut seen = HashSet::new();
         for s in &trace.plots {
@@ -858,6 +873,7 @@ fn log_run(
     for (name, ghost) in &trace.ghost_poses {
         let style = BikeStyle::ghost(name);
         let base = format!("{}/ghost/{}", blueprint::WORLD, path_part(name));
+        let plan = &plan.prefix(ghost.len());
         let poses = plan.pick(ghost);
         // The models have no wheel angle: a ghost's wheels are fixed to its frames (a static
         // child transform each), which also halves the ghost's per-sample data.
@@ -875,6 +891,16 @@ fn log_run(
 impl Plan {
     fn pick<T: Copy>(&self, v: &[T]) -> Vec<T> {
         self.idx.iter().map(|&i| v[i]).collect()
+    }
+
+    /// The planned samples that lie among the first `len` sample times: the plan of a model
+    /// that stopped early, whose entries end there.
+    fn prefix(&self, len: usize) -> Plan {
+        let k = self.idx.partition_point(|&i| i < len);
+        Plan {
+            idx: self.idx[..k].to_vec(),
+            times: self.times[..k].to_vec(),
+        }
     }
 }
 
@@ -1375,7 +1401,8 @@ fn log_series(
     trace: &RunTrace,
     s: &PlotSeries,
 ) -> Result<(), RecordError> {
-    if s.values.len() != trace.time.len() {
+    // A series may end early (its model stopped), never outrun the grid.
+    if s.values.len() > trace.time.len() {
         return Err(RecordError::LengthMismatch {
             what: format!("plot series {}", s.path),
             expected: trace.time.len(),
@@ -1394,6 +1421,7 @@ fn log_series(
             )]),
     )?;
     // NaN stays NaN: the viewer draws it as a gap, which is what "undefined" should look like.
+    let plan = plan.prefix(s.values.len());
     let values = plan.idx.iter().map(|&i| s.values[i]);
     plan.send(rec, path, Scalars::new(values).columns_of_unit_batches()?)?;
     Ok(())
