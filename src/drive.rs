@@ -17,7 +17,86 @@ use crate::scene::{DriveMode, DriveSpec, LoadedScene, SteerSpec};
 use crate::signal::TimeSignal;
 
 /// A roll beyond which the engine bicycle is said to have fallen and the run stops, rad.
+/// A fall is such a roll in a plausible state ([`blown_up`] finds nothing wrong); a roll
+/// reached by numbers that have blown up is a divergence instead.
 pub const FALL_ROLL: f64 = 1.0;
+
+/// With [`BLOWUP_SPEED_MARGIN`]: a speed above `BLOWUP_SPEED_FACTOR * |initial speed| +
+/// BLOWUP_SPEED_MARGIN` (forward speed, or either tyre's slip speed) is no motion a scene can
+/// produce, so the engine's numbers have blown up ([`blowup_speed`]).
+pub const BLOWUP_SPEED_FACTOR: f64 = 10.0;
+
+/// The margin of [`blowup_speed`], m/s: gravity alone cannot take a bicycle's parts there
+/// from rest (a free fall of 5 m ends at 9.9 m/s; a bicycle falling over drops about 1 m,
+/// 4.4 m/s), nor can a rider's steer or a tyre's slip in a fall.
+pub const BLOWUP_SPEED_MARGIN: f64 = 10.0;
+
+/// The speed beyond which an engine state of a scene started at `initial_speed` (m/s) is
+/// said to have blown up, m/s: `10 |v0| + 10`. A bicycle that falls keeps its speeds near
+/// its initial speed plus what gravity gives it; a run whose numbers blow up (a huge steer
+/// torque: the benchmark bicycle under a constant 1e6 N m slips sideways at 4.6e3 m/s after
+/// 9 ms) leaves that far behind within a few steps.
+pub fn blowup_speed(initial_speed: f64) -> f64 {
+    BLOWUP_SPEED_FACTOR * initial_speed.abs() + BLOWUP_SPEED_MARGIN
+}
+
+/// Why the engine state `s` is no physical state of its scene, whose speeds stay below
+/// `limit` m/s ([`blowup_speed`]): a non-finite angle, rate, speed or position, or the
+/// forward speed or a tyre's slip speed beyond `limit`. `None` for a plausible state.
+pub fn blown_up(s: &EngineState, limit: f64) -> Option<String> {
+    let numbers = [
+        ("roll", s.roll),
+        ("roll_rate", s.roll_rate),
+        ("steer", s.steer),
+        ("steer_rate", s.steer_rate),
+        ("yaw", s.yaw),
+        ("yaw_rate", s.yaw_rate),
+        ("pitch", s.pitch),
+        ("speed", s.speed),
+        ("mass centre x", s.mass_centre[0]),
+        ("mass centre y", s.mass_centre[1]),
+        ("mass centre z", s.mass_centre[2]),
+    ];
+    if let Some((name, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
+        return Some(format!("{name} is {v}"));
+    }
+    let norm = |v: [f64; 2]| v[0].hypot(v[1]);
+    let speeds = [
+        ("forward speed", s.speed.abs()),
+        ("rear tyre slip speed", norm(s.rear_slip)),
+        ("front tyre slip speed", norm(s.front_slip)),
+    ];
+    // `!(v <= limit)` also catches a NaN slip.
+    let (name, v) = speeds.iter().find(|(_, v)| !(*v <= limit))?;
+    Some(format!(
+        "{name} {v:.3e} m/s is beyond {} m/s ({BLOWUP_SPEED_FACTOR} x the initial speed + \
+         {BLOWUP_SPEED_MARGIN} m/s), which no motion of this scene reaches: the numbers blew up",
+        crate::report::fmt_g(limit)
+    ))
+}
+
+/// How the engine's run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EngineStatus {
+    /// Ran the whole duration.
+    Ok,
+    /// Fell: |roll| passed [`FALL_ROLL`] in a plausible state; the run stops there.
+    Fell,
+    /// Diverged: a non-finite state (rapier's, or a measured quantity) or speeds beyond
+    /// [`blowup_speed`]; the run stops at the last plausible state.
+    Diverged,
+}
+
+impl EngineStatus {
+    /// `ok`, `fell` or `diverged`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineStatus::Ok => "ok",
+            EngineStatus::Fell => "fell",
+            EngineStatus::Diverged => "diverged",
+        }
+    }
+}
 
 /// The engine's run, every step.
 #[derive(Debug, Clone, Default)]
@@ -37,6 +116,35 @@ pub struct EngineRun {
 }
 
 impl EngineRun {
+    /// How the run ended: diverged when it stopped on an error (every error of a started
+    /// engine is a divergence), fell when it stopped on a fall, ok otherwise.
+    pub fn status(&self) -> EngineStatus {
+        if self.error.is_some() {
+            EngineStatus::Diverged
+        } else if self.fell_at.is_some() {
+            EngineStatus::Fell
+        } else {
+            EngineStatus::Ok
+        }
+    }
+
+    /// Time of the last state kept, s (the duration asked for when the status is ok).
+    pub fn time_reached(&self) -> f64 {
+        self.states.last().map_or(0.0, |s| s.time)
+    }
+
+    /// What ended the run early, in words; `None` when it ran the whole duration.
+    pub fn status_message(&self) -> Option<String> {
+        match (&self.error, self.fell_at) {
+            (Some(e), _) => Some(e.clone()),
+            (None, Some(t)) => Some(format!(
+                "the bicycle fell: |roll| passed {FALL_ROLL} rad at t = {} s",
+                crate::report::fmt_g(t)
+            )),
+            (None, None) => None,
+        }
+    }
+
     /// The engine's run as the shared trajectory type (rear contact as the position).
     pub fn trajectory(&self) -> Trajectory {
         let mut t = Trajectory::with_capacity(self.states.len());
@@ -184,9 +292,19 @@ pub fn engine(
         steer_rate: i.steer_rate,
     };
     let bar = progress_bar(progress, n as u64, "engine");
+    let limit = blowup_speed(i.speed);
     for k in 0..n {
         let t = k as f64 * dt;
         let st = eng.state();
+        // A blown-up state is not kept: the run ends at the last plausible one, as diverged
+        // (not as a fall, whatever its roll).
+        if let Some(why) = blown_up(&st, limit).filter(|_| k > 0) {
+            out.error = Some(format!(
+                "simulation diverged at t = {} s: {why}",
+                crate::report::fmt_g(t)
+            ));
+            break;
+        }
         let command = match (&sc.steer, rider, signal) {
             (SteerSpec::Prescribed { .. }, _, Some(s)) => s.eval(t)[0],
             (SteerSpec::Controller(_), Some(_), _) => filter.steer,
@@ -798,5 +916,37 @@ pub fn model(
         "whipple" => run_whipple(&c, bicycle, signal),
         nonlinear::NAME => run_whipple_nonlinear(&c, bicycle, signal),
         other => anyhow::bail!("unknown model '{other}'"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_blow_up_is_a_non_finite_state_or_a_speed_beyond_ten_times_the_start_plus_ten() {
+        assert_eq!(blowup_speed(5.0), 60.0);
+        assert_eq!(blowup_speed(-2.0), 30.0);
+        let ok = EngineState {
+            speed: 5.0,
+            roll: 1.2,
+            front_slip: [59.0, 0.0],
+            ..Default::default()
+        };
+        // A large roll at plausible speeds is a fall, not a blow-up.
+        assert_eq!(blown_up(&ok, 60.0), None);
+        let slip = EngineState {
+            front_slip: [48.0, 36.0],
+            ..ok
+        };
+        let why = blown_up(&slip, 59.0).unwrap();
+        assert!(why.contains("front tyre slip speed 6.000e1 m/s"), "{why}");
+        let nan = EngineState {
+            steer_rate: f64::NAN,
+            ..ok
+        };
+        assert!(blown_up(&nan, 60.0).unwrap().contains("steer_rate is NaN"));
+        let fast = EngineState { speed: -61.0, ..ok };
+        assert!(blown_up(&fast, 60.0).unwrap().contains("forward speed"));
     }
 }

@@ -98,7 +98,11 @@ pub fn to_json(out: &RunOutput) -> Value {
         Err(why) => (Value::Null, json!(why)),
     };
     let engine = engine_figures(out).map_or(Value::Null, |f| {
+        let e = out.engine.as_ref();
         json!({
+            "status": e.map(|e| e.status().name()),
+            "time_reached": e.map(|e| num(e.time_reached())),
+            "message": e.and_then(|e| e.status_message()),
             "max_slip": num(f.max_slip),
             "energy_drift": num(f.energy_drift),
             "steer_tracking_rms": opt(f.steer_tracking_rms),
@@ -109,19 +113,42 @@ pub fn to_json(out: &RunOutput) -> Value {
     });
     let mut models = serde_json::Map::new();
     for m in &out.models {
-        let mut entry =
-            json!({ "drive": m.drive.name(), "note": m.note, "states": states_json(&m.metrics) });
+        let mut entry = json!({
+            "drive": m.drive.name(),
+            "note": m.note,
+            "status": m.status.name(),
+            "reason": m.status.reason(),
+            "states": states_json(&m.metrics),
+        });
+        // Where any model stopped early (its series end there), as the nonlinear model's
+        // `stopped` always said.
+        entry["stopped"] = match &m.status {
+            crate::run::ModelStatus::Stopped { time, reason } => {
+                json!({ "time": num(*time), "reason": reason })
+            }
+            _ => Value::Null,
+        };
         if let Some(r) = &m.nonlinear {
-            entry["stopped"] = r.stop.as_ref().map_or(
-                Value::Null,
-                |s| json!({ "time": s.time, "reason": s.reason }),
-            );
             entry["evaluations"] = json!(r.evaluations);
             entry["contact_lost"] = r
                 .contact_lost(out.scene.scene.engine.friction)
                 .map_or(Value::Null, |(t, why)| json!({ "time": t, "reason": why }));
         }
         models.insert(m.name.clone(), entry);
+    }
+    // A requested model that could not run keeps its entry: the same keys, no figures.
+    for m in &out.not_run {
+        models.insert(
+            m.name.clone(),
+            json!({
+                "drive": m.drive.name(),
+                "note": format!("not run: {}", m.status.reason().unwrap_or_default()),
+                "status": m.status.name(),
+                "reason": m.status.reason(),
+                "states": {},
+                "stopped": Value::Null,
+            }),
+        );
     }
     let residuals = out.residuals.as_ref().map_or(Value::Null, |r| {
         let one = |x: &compare::Residual| json!({ "relative_rms": num(x.relative_rms), "rms": num(x.rms), "term_rms": x.term_rms });
@@ -179,6 +206,17 @@ pub fn summary_table(out: &RunOutput) -> String {
         ));
         if let Some(e) = out.engine.as_ref().and_then(|e| e.error.as_ref()) {
             s.push_str(&format!("engine stopped early: {e}\n"));
+        }
+        if let Some(e) = out.engine.as_ref() {
+            let status = e.status();
+            if status != crate::drive::EngineStatus::Ok {
+                s.push_str(&format!(
+                    "engine status: {} at t = {:.3} s of the {} s asked for\n",
+                    status.name(),
+                    e.time_reached(),
+                    fmt_g(out.duration)
+                ));
+            }
         }
     } else {
         s.push_str("engine: not run (--analytic-only)\n");
@@ -265,12 +303,39 @@ pub fn summary_table(out: &RunOutput) -> String {
         let last = t.roll.last().copied().unwrap_or(f64::NAN);
         let peak = t.roll.iter().fold(0.0f64, |a, r| a.max(r.abs()));
         let yaw = t.yaw.last().copied().unwrap_or(f64::NAN);
+        // A model that overflowed has a roll of 1e304: 300 digits say nothing more than e304.
+        let peak = if peak < 1e3 {
+            format!("{peak:.6}")
+        } else {
+            format!("{peak:.3e}")
+        };
         s.push_str(&format!(
-            "{:<20} {:<12} max |roll| {peak:.6} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
+            "{:<20} {:<12} max |roll| {peak} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
             m.name,
             m.drive.name(),
             m.note
         ));
+    }
+    // Every requested model that is not `ok` says so, the ones that could not run included.
+    let not_ok: Vec<(&str, &crate::run::ModelStatus)> = out
+        .models
+        .iter()
+        .map(|m| (m.name.as_str(), &m.status))
+        .chain(out.not_run.iter().map(|m| (m.name.as_str(), &m.status)))
+        .filter(|(_, st)| **st != crate::run::ModelStatus::Ok)
+        .collect();
+    if !not_ok.is_empty() {
+        s.push_str("model status (every other model ran the whole run: ok):\n");
+    }
+    for (name, st) in not_ok {
+        let reason = st.reason().unwrap_or_default();
+        let detail = match st {
+            crate::run::ModelStatus::Stopped { time, .. } => {
+                format!("at t = {time:.3} s: {reason}")
+            }
+            _ => reason.to_string(),
+        };
+        s.push_str(&format!("{name:<20} {:<12} {detail}\n", st.name()));
     }
     if any_diverged {
         s.push_str(&format!(

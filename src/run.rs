@@ -31,6 +31,68 @@ pub struct RunOptions {
     pub progress: bool,
 }
 
+/// How a requested model's run ended, as the table and the JSON (`models.NAME.status`,
+/// `models.NAME.reason`) report it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelStatus {
+    /// Ran the whole run and stayed within [`crate::report::DIVERGED_RELATIVE_RMS`] of its
+    /// reference (or had none).
+    Ok,
+    /// Stopped before the end of the run: its state stopped being finite (it overflowed), or
+    /// the nonlinear model's integrator gave up. Its time series end at `time`.
+    Stopped {
+        /// Time of its last sample, s.
+        time: f64,
+        /// Why, in words.
+        reason: String,
+    },
+    /// Ran to the end but ran away from its reference: a relative RMS error above
+    /// [`crate::report::DIVERGED_RELATIVE_RMS`] (shown as `diverged` in the table).
+    Diverged {
+        /// Which states, in words.
+        reason: String,
+    },
+    /// Could not run at all (e.g. the bicycle gives it a mass matrix that is not positive
+    /// definite); it has no time series.
+    NotRun {
+        /// Why, in words.
+        reason: String,
+    },
+}
+
+impl ModelStatus {
+    /// `ok`, `stopped`, `diverged` or `not_run`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModelStatus::Ok => "ok",
+            ModelStatus::Stopped { .. } => "stopped",
+            ModelStatus::Diverged { .. } => "diverged",
+            ModelStatus::NotRun { .. } => "not_run",
+        }
+    }
+
+    /// Why the model is not `ok`; `None` when it is.
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            ModelStatus::Ok => None,
+            ModelStatus::Stopped { reason, .. }
+            | ModelStatus::Diverged { reason }
+            | ModelStatus::NotRun { reason } => Some(reason),
+        }
+    }
+}
+
+/// A requested model that could not run: no time series, only the reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NotRunModel {
+    /// Model name, as in `models.run`.
+    pub name: String,
+    /// The drive it was asked to run with.
+    pub drive: DriveMode,
+    /// Always [`ModelStatus::NotRun`], with the reason.
+    pub status: ModelStatus,
+}
+
 /// One analytic model's run and its comparison with the engine.
 #[derive(Debug, Clone)]
 pub struct ModelRun {
@@ -47,6 +109,8 @@ pub struct ModelRun {
     pub metrics: BTreeMap<String, StateMetrics>,
     /// The nonlinear Whipple model's full samples and how its run ended (that model only).
     pub nonlinear: Option<NonlinearRun>,
+    /// How its run ended: `ok`, `stopped` (its series end early) or `diverged`.
+    pub status: ModelStatus,
 }
 
 /// The engine's own error, measured against the exact nonlinear Whipple model.
@@ -90,8 +154,10 @@ pub struct RunOutput {
     pub duration: f64,
     /// The engine run, unless analytic-only.
     pub engine: Option<EngineRun>,
-    /// Each model's run.
+    /// Each model's run, in `models.run` order (the models that ran).
     pub models: Vec<ModelRun>,
+    /// The requested models that could not run, with the reason, in `models.run` order.
+    pub not_run: Vec<NotRunModel>,
     /// The engine's own error against the nonlinear Whipple model, or why it is not measured.
     pub engine_reference: Result<EngineReference, String>,
     /// Residual audit (needs the engine).
@@ -290,6 +356,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         });
     }
     let mut driven = Vec::new();
+    let mut not_run = Vec::new();
     for name in &sc.models.run {
         match drive::model(
             name,
@@ -304,20 +371,29 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             engine.as_ref().map_or(&[][..], |e| &e.states[..]),
         ) {
             Ok(d) => {
-                if let Some(stop) = d.nonlinear.as_ref().and_then(|r| r.stop.as_ref()) {
+                if let Some((time, reason)) = stop_of(&d, n_models) {
                     events.push(crate::trace::Event {
-                        time: stop.time,
+                        time,
                         level: "warn",
-                        text: format!("{name} stopped at t = {:.3} s: {}", stop.time, stop.reason),
+                        text: format!("{name} stopped at t = {time:.3} s: {reason}"),
                     });
                 }
                 driven.push((name.clone(), d));
             }
-            Err(e) => events.push(crate::trace::Event {
-                time: 0.0,
-                level: "warn",
-                text: format!("{name} not run: {e}"),
-            }),
+            Err(e) => {
+                events.push(crate::trace::Event {
+                    time: 0.0,
+                    level: "warn",
+                    text: format!("{name} not run: {e}"),
+                });
+                not_run.push(NotRunModel {
+                    name: name.clone(),
+                    drive,
+                    status: ModelStatus::NotRun {
+                        reason: format!("{e:#}"),
+                    },
+                });
+            }
         }
     }
     let engine_trajectory = engine.as_ref().map(EngineRun::trajectory);
@@ -339,7 +415,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             nonlinear_run.map(|d| &d.trajectory)
         }
     };
-    let mut models = Vec::new();
+    let mut all_metrics = Vec::new();
     for (name, d) in &driven {
         let against_itself =
             sc.models.reference == Reference::WhippleNonlinear && name == nonlinear::NAME;
@@ -356,14 +432,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
                 });
             }
         }
-        models.push(ModelRun {
-            name: name.clone(),
-            drive: d.drive,
-            note: d.note.clone(),
-            trajectory: d.trajectory.clone(),
-            metrics,
-            nonlinear: d.nonlinear.clone(),
-        });
+        all_metrics.push(metrics);
     }
     let engine_reference = engine_reference(
         engine_trajectory.as_ref(),
@@ -371,6 +440,23 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         sc,
         opts.analytic_only,
     );
+    // The model runs move into the output (a long run's series are its bulk: no copies).
+    let models: Vec<ModelRun> = driven
+        .into_iter()
+        .zip(all_metrics)
+        .map(|((name, d), metrics)| {
+            let status = status_of(&d, &metrics, n_models);
+            ModelRun {
+                name,
+                drive: d.drive,
+                note: d.note,
+                trajectory: d.trajectory,
+                metrics,
+                nonlinear: d.nonlinear,
+                status,
+            }
+        })
+        .collect();
     if let Ok(r) = &engine_reference {
         if let (Some(t), Some(why)) = (r.valid_until, &r.contact_lost) {
             events.push(crate::trace::Event {
@@ -402,12 +488,56 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         duration,
         engine,
         models,
+        not_run,
         engine_reference,
         residuals,
         rider_gains: rider.map(|r| r.gains),
         reductions,
         events,
     })
+}
+
+/// Where and why a model run that was asked for `n` samples stopped early: the time of its
+/// last sample and the reason (the nonlinear model's own, else an overflow); `None` when it
+/// ran them all.
+fn stop_of(d: &drive::Driven, n: usize) -> Option<(f64, String)> {
+    let own = d.nonlinear.as_ref().and_then(|r| r.stop.as_ref());
+    if d.trajectory.len() >= n && own.is_none() {
+        return None;
+    }
+    let last = d.trajectory.time.last().copied().unwrap_or(0.0);
+    Some(match own {
+        Some(stop) => (stop.time, stop.reason.clone()),
+        None => (
+            last,
+            "its state is not finite one step later (its numbers overflowed): its series end \
+             here"
+                .to_string(),
+        ),
+    })
+}
+
+/// How a model's run ended (see [`ModelStatus`]): stopped before `n` samples, else diverged
+/// from its reference by [`crate::report::diverged`], else ok.
+fn status_of(d: &drive::Driven, metrics: &BTreeMap<String, StateMetrics>, n: usize) -> ModelStatus {
+    if let Some((time, reason)) = stop_of(d, n) {
+        return ModelStatus::Stopped { time, reason };
+    }
+    let away: Vec<&str> = metrics
+        .iter()
+        .filter(|(_, m)| crate::report::diverged(m.relative_rms))
+        .map(|(state, _)| state.as_str())
+        .collect();
+    if away.is_empty() {
+        return ModelStatus::Ok;
+    }
+    ModelStatus::Diverged {
+        reason: format!(
+            "{} error above {} % of the reference's RMS: it ran away from its reference",
+            away.join(", "),
+            crate::report::fmt_g(100.0 * crate::report::DIVERGED_RELATIVE_RMS)
+        ),
+    }
 }
 
 /// Error metrics of `tr` against `reference` (the engine's or the nonlinear model's
