@@ -477,6 +477,7 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         dt: args.dt,
         analytic_only: args.analytic_only,
         progress: true,
+        outputs: sink.is_some() || args.csv.is_some(),
     };
     let out = run::run(&loaded, &opts)?;
     let table = report::summary_table(&out);

@@ -29,6 +29,115 @@ pub struct RunOptions {
     pub analytic_only: bool,
     /// Show a progress bar on a terminal.
     pub progress: bool,
+    /// A recording or a CSV will be made of the run (its logged samples then cost more
+    /// memory: see [`memory_estimate`]).
+    pub outputs: bool,
+}
+
+/// Resident memory a run keeps per engine step, bytes: the engine's state, its commanded
+/// steer and its trajectory for the comparison. Measured (`/usr/bin/time -v`, maximum RSS of
+/// `bikecheck run` at 40 s and 120 s, dt = 1 ms, logged every 1 s so that the logged samples
+/// do not count) as the slope between the two: 563 B a step with one model (whipple) and
+/// 1040 B with the five of `huang_balance`, so 444 B for the engine and
+/// [`MEMORY_PER_MODEL_STEP`] for each model; rounded up.
+pub const MEMORY_PER_ENGINE_STEP: f64 = 450.0;
+
+/// Resident memory a run keeps per step of each analytic model, bytes (its trajectory, and
+/// the nonlinear model's samples): (1040 - 563) / 4 = 119 B measured as for
+/// [`MEMORY_PER_ENGINE_STEP`]; rounded up.
+pub const MEMORY_PER_MODEL_STEP: f64 = 120.0;
+
+/// Resident memory per logged sample of the engine without outputs (its body poses), bytes:
+/// 345 B (five models) and 340 B (one) measured as the extra slope of logging every step
+/// over logging every second, `--no-rrd`.
+pub const MEMORY_PER_LOGGED_POSE: f64 = 350.0;
+
+/// Resident memory per logged sample of the engine with a recording and a CSV, bytes (the
+/// trace's series and poses, the recording's columns, the CSV text): 2433 B with one model
+/// and 4100 B with five measured as for [`MEMORY_PER_LOGGED_POSE`] with `--rrd --csv
+/// --json`, so 2016 B for the engine and [`MEMORY_PER_LOGGED_MODEL`] for each model; rounded
+/// up.
+pub const MEMORY_PER_LOGGED_ENGINE: f64 = 2050.0;
+
+/// Resident memory per logged sample of each model with a recording and a CSV (its series
+/// and its ghost's poses), bytes: (4100 - 2433) / 4 = 417 B, measured as for
+/// [`MEMORY_PER_LOGGED_ENGINE`]; rounded up.
+pub const MEMORY_PER_LOGGED_MODEL: f64 = 420.0;
+
+/// What a run needs whatever its length, bytes: the program, rapier's world, the recorder's
+/// threads (37-63 MB measured at 40 s); rounded up.
+pub const MEMORY_BASE: f64 = 64e6;
+
+/// The resident memory a run of `steps` steps with `logged` logged samples and `models`
+/// analytic models needs, bytes; `engine`: the engine runs too; `outputs`: a recording or a
+/// CSV is made. From the measured slopes [`MEMORY_PER_ENGINE_STEP`] and the others; the
+/// default scene at 1e6 steps logged every 10 steps: 1.5 GB.
+pub fn memory_estimate(steps: f64, logged: f64, models: usize, engine: bool, outputs: bool) -> f64 {
+    let m = models as f64;
+    let per_step = m * MEMORY_PER_MODEL_STEP + if engine { MEMORY_PER_ENGINE_STEP } else { 0.0 };
+    let per_logged = match (engine, outputs) {
+        (true, true) => MEMORY_PER_LOGGED_ENGINE + m * MEMORY_PER_LOGGED_MODEL,
+        (false, true) => m * MEMORY_PER_LOGGED_MODEL,
+        (true, false) => MEMORY_PER_LOGGED_POSE,
+        (false, false) => 0.0,
+    };
+    MEMORY_BASE + steps * per_step + logged * per_logged
+}
+
+/// `MemAvailable` of a `/proc/meminfo` text, bytes; `None` when the line is missing or
+/// unreadable.
+pub fn parse_mem_available(meminfo: &str) -> Option<f64> {
+    let line = meminfo
+        .lines()
+        .find_map(|l| l.strip_prefix("MemAvailable:"))?;
+    let mut words = line.split_whitespace();
+    let value: f64 = words.next()?.parse().ok()?;
+    let unit = match words.next() {
+        Some("kB") => 1024.0,
+        None => 1.0,
+        Some(_) => return None,
+    };
+    Some(value * unit).filter(|v| v.is_finite())
+}
+
+/// The memory this machine has available now (`MemAvailable` of `/proc/meminfo`), bytes;
+/// `None` where it cannot be read (another system): the memory check is then skipped.
+pub fn mem_available() -> Option<f64> {
+    parse_mem_available(&std::fs::read_to_string("/proc/meminfo").ok()?)
+}
+
+/// The share of the available memory a run may plan to use: the rest is left for the other
+/// programs of the machine and for the estimate's own error (the measured slopes scatter by
+/// a few per cent between scenes).
+pub const MEMORY_HEADROOM: f64 = 0.9;
+
+/// Refuse, before it starts, a run whose `estimate` (bytes, [`memory_estimate`]) is above
+/// [`MEMORY_HEADROOM`] of `available` bytes (`None`: not known, nothing refused): the message
+/// names the estimate and the flags that shrink it.
+pub fn check_memory(
+    estimate: f64,
+    available: Option<f64>,
+    duration: f64,
+    dt: f64,
+    interval: f64,
+) -> anyhow::Result<()> {
+    let Some(available) = available else {
+        return Ok(());
+    };
+    if estimate <= MEMORY_HEADROOM * available {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "--duration {} s at --dt {} s, logged every {} s (--log-every), needs about {:.1} GB of \
+         memory, more than {:.0} % of the {:.1} GB this machine has available (MemAvailable in \
+         /proc/meminfo): a shorter --duration, a longer --dt or a longer --log-every makes it fit",
+        crate::report::fmt_g(duration),
+        crate::report::fmt_g(dt),
+        crate::report::fmt_g(interval),
+        estimate / 1e9,
+        100.0 * MEMORY_HEADROOM,
+        available / 1e9
+    )
 }
 
 /// How a requested model's run ended, as the table and the JSON (`models.NAME.status`,
@@ -295,6 +404,20 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     }
     let n = (duration / dt).round() as usize + 1;
     let log_stride = ((sc.outputs.interval(dt) / dt).round() as usize).max(1);
+    let estimate = memory_estimate(
+        n as f64,
+        (n / log_stride + 1) as f64,
+        sc.models.run.len(),
+        !opts.analytic_only,
+        opts.outputs,
+    );
+    check_memory(
+        estimate,
+        mem_available(),
+        duration,
+        dt,
+        log_stride as f64 * dt,
+    )?;
     let rider = rider_of(scene, &bicycle)?;
     let signal = signal_of(scene)?;
     let mut events = Vec::new();
@@ -665,4 +788,38 @@ pub fn reductions_text(b: &Bicycle, reading: InertiaReading) -> anyhow::Result<S
         Err(e) => s.push_str(&format!("whipple_nonlinear: {e}\n")),
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mem_available_is_read_in_bytes_or_not_at_all() {
+        let meminfo =
+            "MemTotal:       24683540 kB\nMemFree:         1000 kB\nMemAvailable:   23836024 kB\n";
+        assert_eq!(parse_mem_available(meminfo), Some(23836024.0 * 1024.0));
+        assert_eq!(parse_mem_available("MemTotal: 5 kB\n"), None);
+        assert_eq!(parse_mem_available("MemAvailable: lots kB\n"), None);
+        assert_eq!(parse_mem_available("MemAvailable: 5 MB\n"), None);
+    }
+
+    #[test]
+    fn a_run_is_refused_only_above_the_headroom_of_known_memory() {
+        let gb = 1e9;
+        assert!(check_memory(8.9 * gb, Some(10.0 * gb), 10.0, 0.001, 0.01).is_ok());
+        assert!(check_memory(1e15, None, 10.0, 0.001, 0.01).is_ok());
+        let e = check_memory(9.5 * gb, Some(10.0 * gb), 3600.0, 0.001, 0.01)
+            .unwrap_err()
+            .to_string();
+        for part in [
+            "9.5 GB",
+            "10.0 GB",
+            "--duration 3600",
+            "--dt 0.001",
+            "--log-every",
+        ] {
+            assert!(e.contains(part), "{part} in {e}");
+        }
+    }
 }
