@@ -32,6 +32,9 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
             assert!(j.get(key).is_some(), "{name}: key {key}");
         }
         for key in [
+            "status",
+            "time_reached",
+            "message",
             "max_slip",
             "energy_drift",
             "steer_tracking_rms",
@@ -40,6 +43,15 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
             "reference_error_note",
         ] {
             assert!(j["engine"].get(key).is_some(), "{name}: engine.{key}");
+        }
+        // How the engine's run ended, and where: every shipped scene runs its whole duration
+        // or falls (none diverges).
+        let status = j["engine"]["status"].as_str().unwrap();
+        let reached = j["engine"]["time_reached"].as_f64().unwrap();
+        match status {
+            "ok" => assert!((reached - out.duration).abs() < 1e-9, "{name}: {reached}"),
+            "fell" => assert_eq!(j["engine"]["fell_at"].as_f64(), Some(reached), "{name}"),
+            other => panic!("{name}: engine status {other}"),
         }
         // The nonlinear model runs in every shipped scene, and the engine's own error is
         // measured against it, or said why not.
@@ -51,6 +63,15 @@ fn every_scene_runs_to_completion_and_reports_the_documented_keys() {
             assert_eq!(re["model"], "whipple_nonlinear", "{name}");
             assert!(re["states"]["roll"]["relative_rms"].is_number(), "{name}");
             assert!(re.get("valid_until").is_some(), "{name}");
+        }
+        // Every requested model has an entry, with its status.
+        for model in &s.scene.models.run {
+            let st = j["models"][model]["status"].as_str();
+            assert!(
+                matches!(st, Some("ok" | "stopped" | "diverged" | "not_run")),
+                "{name}/{model}: {st:?}"
+            );
+            assert!(j["models"][model].get("reason").is_some(), "{name}/{model}");
         }
         for (model, m) in j["models"].as_object().unwrap() {
             let drive = m["drive"].as_str().unwrap();
