@@ -53,16 +53,18 @@ pub const MEMORY_PER_MODEL_STEP: f64 = 120.0;
 pub const MEMORY_PER_LOGGED_POSE: f64 = 350.0;
 
 /// Resident memory per logged sample of the engine with a recording and a CSV, bytes (the
-/// trace's series and poses, the recording's columns, the CSV text): 2433 B with one model
-/// and 4100 B with five measured as for [`MEMORY_PER_LOGGED_POSE`] with `--rrd --csv
-/// --json`, so 2016 B for the engine and [`MEMORY_PER_LOGGED_MODEL`] for each model; rounded
-/// up.
-pub const MEMORY_PER_LOGGED_ENGINE: f64 = 2050.0;
+/// trace's series and poses, the recording's columns, the CSV text): 2951 B with one model
+/// and 4502 B with five measured as for [`MEMORY_PER_LOGGED_POSE`] with `--rrd --csv
+/// --json`, so 2563 B for the engine and [`MEMORY_PER_LOGGED_MODEL`] for each model; rounded
+/// up. (Shorter runs cost more per step: 5.7 kB a logged step between 20 s and 60 s, 7.8 kB
+/// between 10 s and 30 s, against 5.5 kB between 40 s and 120 s; the check matters for the
+/// long ones.)
+pub const MEMORY_PER_LOGGED_ENGINE: f64 = 2600.0;
 
 /// Resident memory per logged sample of each model with a recording and a CSV (its series
-/// and its ghost's poses), bytes: (4100 - 2433) / 4 = 417 B, measured as for
+/// and its ghost's poses), bytes: (4502 - 2951) / 4 = 388 B, measured as for
 /// [`MEMORY_PER_LOGGED_ENGINE`]; rounded up.
-pub const MEMORY_PER_LOGGED_MODEL: f64 = 420.0;
+pub const MEMORY_PER_LOGGED_MODEL: f64 = 390.0;
 
 /// What a run needs whatever its length, bytes: the program, rapier's world, the recorder's
 /// threads (37-63 MB measured at 40 s); rounded up.

@@ -329,7 +329,7 @@ fn an_engine_blow_up_is_a_divergence_and_a_fall_is_a_fall() {
 
 #[test]
 fn a_run_that_would_not_fit_in_memory_is_refused_before_it_starts() {
-    // 2e7 steps (the most a run may have), every one logged with a recording: about 100 GB.
+    // 2e7 steps (the most a run may have), every one logged with a recording: about 110 GB.
     let Some(available) = mem_available() else {
         eprintln!("skipped: no /proc/meminfo");
         return;
@@ -382,7 +382,7 @@ fn a_run_that_would_not_fit_in_memory_is_refused_before_it_starts() {
 fn the_memory_estimate_follows_the_measured_memory_of_a_run() {
     // The estimate's slope (bytes per step with every step logged and all outputs, the
     // default scene's five models) against the slope of the peak resident memory measured
-    // on two runs of this binary, 1e4 and 3e4 steps.
+    // on two runs of this binary, 2e4 and 6e4 steps (shorter runs cost more per step).
     let dir = tempfile::tempdir().unwrap();
     let peak = |seconds: &str| {
         let mut c = bin();
@@ -404,15 +404,15 @@ fn the_memory_estimate_follows_the_measured_memory_of_a_run() {
         assert!(status.success());
         Some(p)
     };
-    let (Some(short), Some(long)) = (peak("10"), peak("30")) else {
+    let (Some(short), Some(long)) = (peak("20"), peak("60")) else {
         eprintln!("skipped: /proc/PID/status cannot be read here");
         return;
     };
-    let measured = (long - short) / 2e4;
+    let measured = (long - short) / 4e4;
     let estimate = |steps: f64| bikecheck::run::memory_estimate(steps, steps, 5, true, true);
-    let estimated = (estimate(30001.0) - estimate(10001.0)) / 2e4;
+    let estimated = (estimate(60001.0) - estimate(20001.0)) / 4e4;
     eprintln!(
-        "peak RSS {:.1} MB at 1e4 steps, {:.1} MB at 3e4: {measured:.0} B a step measured, \
+        "peak RSS {:.1} MB at 2e4 steps, {:.1} MB at 6e4: {measured:.0} B a step measured, \
          {estimated:.0} B estimated",
         short / 1e6,
         long / 1e6
