@@ -34,6 +34,10 @@ whipple_nonlinear, the rows below are each model against the reference, --refere
                that state; `-` = never in the run
 [tolerances] keys of a scene (absolute errors): roll (rad, default 0.01), roll_rate (rad/s,
 0.05), steer (rad, 0.01), yaw (rad, 0.05). They set `diverges at` only, not the other columns.
+Below the rows, `model status` lists every requested model that is not ok: stopped (its
+series end at the time given), diverged (a `diverged` rel rms) or not_run (with the reason).
+`engine status` says when the engine fell (|roll| > 1 rad) or diverged (non-finite, or a speed
+above 10 |v0| + 10 m/s; run exits 1). --json has them as status and reason.
 
 Outputs: `-` for --json or --csv writes it to stdout (one of them at most); the table and the
 `wrote ...` lines then go to stderr (`wrote ...` lines always do). Every output path is checked
