@@ -98,7 +98,11 @@ pub fn to_json(out: &RunOutput) -> Value {
         Err(why) => (Value::Null, json!(why)),
     };
     let engine = engine_figures(out).map_or(Value::Null, |f| {
+        let e = out.engine.as_ref();
         json!({
+            "status": e.map(|e| e.status().name()),
+            "time_reached": e.map(|e| num(e.time_reached())),
+            "message": e.and_then(|e| e.status_message()),
             "max_slip": num(f.max_slip),
             "energy_drift": num(f.energy_drift),
             "steer_tracking_rms": opt(f.steer_tracking_rms),
@@ -109,19 +113,42 @@ pub fn to_json(out: &RunOutput) -> Value {
     });
     let mut models = serde_json::Map::new();
     for m in &out.models {
-        let mut entry =
-            json!({ "drive": m.drive.name(), "note": m.note, "states": states_json(&m.metrics) });
+        let mut entry = json!({
+            "drive": m.drive.name(),
+            "note": m.note,
+            "status": m.status.name(),
+            "reason": m.status.reason(),
+            "states": states_json(&m.metrics),
+        });
+        // Where any model stopped early (its series end there), as the nonlinear model's
+        // `stopped` always said.
+        entry["stopped"] = match &m.status {
+            crate::run::ModelStatus::Stopped { time, reason } => {
+                json!({ "time": num(*time), "reason": reason })
+            }
+            _ => Value::Null,
+        };
         if let Some(r) = &m.nonlinear {
-            entry["stopped"] = r.stop.as_ref().map_or(
-                Value::Null,
-                |s| json!({ "time": s.time, "reason": s.reason }),
-            );
             entry["evaluations"] = json!(r.evaluations);
             entry["contact_lost"] = r
                 .contact_lost(out.scene.scene.engine.friction)
                 .map_or(Value::Null, |(t, why)| json!({ "time": t, "reason": why }));
         }
         models.insert(m.name.clone(), entry);
+    }
+    // A requested model that could not run keeps its entry: the same keys, no figures.
+    for m in &out.not_run {
+        models.insert(
+            m.name.clone(),
+            json!({
+                "drive": m.drive.name(),
+                "note": format!("not run: {}", m.status.reason().unwrap_or_default()),
+                "status": m.status.name(),
+                "reason": m.status.reason(),
+                "states": {},
+                "stopped": Value::Null,
+            }),
+        );
     }
     let residuals = out.residuals.as_ref().map_or(Value::Null, |r| {
         let one = |x: &compare::Residual| json!({ "relative_rms": num(x.relative_rms), "rms": num(x.rms), "term_rms": x.term_rms });
@@ -179,6 +206,17 @@ pub fn summary_table(out: &RunOutput) -> String {
         ));
         if let Some(e) = out.engine.as_ref().and_then(|e| e.error.as_ref()) {
             s.push_str(&format!("engine stopped early: {e}\n"));
+        }
+        if let Some(e) = out.engine.as_ref() {
+            let status = e.status();
+            if status != crate::drive::EngineStatus::Ok {
+                s.push_str(&format!(
+                    "engine status: {} at t = {:.3} s of the {} s asked for\n",
+                    status.name(),
+                    e.time_reached(),
+                    fmt_g(out.duration)
+                ));
+            }
         }
     } else {
         s.push_str("engine: not run (--analytic-only)\n");
@@ -265,12 +303,39 @@ pub fn summary_table(out: &RunOutput) -> String {
         let last = t.roll.last().copied().unwrap_or(f64::NAN);
         let peak = t.roll.iter().fold(0.0f64, |a, r| a.max(r.abs()));
         let yaw = t.yaw.last().copied().unwrap_or(f64::NAN);
+        // A model that overflowed has a roll of 1e304: 300 digits say nothing more than e304.
+        let peak = if peak < 1e3 {
+            format!("{peak:.6}")
+        } else {
+            format!("{peak:.3e}")
+        };
         s.push_str(&format!(
-            "{:<20} {:<12} max |roll| {peak:.6} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
+            "{:<20} {:<12} max |roll| {peak} rad, final roll {last:.3e} rad, final yaw {yaw:.4} rad ({})\n",
             m.name,
             m.drive.name(),
             m.note
         ));
+    }
+    // Every requested model that is not `ok` says so, the ones that could not run included.
+    let not_ok: Vec<(&str, &crate::run::ModelStatus)> = out
+        .models
+        .iter()
+        .map(|m| (m.name.as_str(), &m.status))
+        .chain(out.not_run.iter().map(|m| (m.name.as_str(), &m.status)))
+        .filter(|(_, st)| **st != crate::run::ModelStatus::Ok)
+        .collect();
+    if !not_ok.is_empty() {
+        s.push_str("model status (every other model ran the whole run: ok):\n");
+    }
+    for (name, st) in not_ok {
+        let reason = st.reason().unwrap_or_default();
+        let detail = match st {
+            crate::run::ModelStatus::Stopped { time, .. } => {
+                format!("at t = {time:.3} s: {reason}")
+            }
+            _ => reason.to_string(),
+        };
+        s.push_str(&format!("{name:<20} {:<12} {detail}\n", st.name()));
     }
     if any_diverged {
         s.push_str(&format!(
@@ -500,22 +565,23 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
     if let (Some(e), Some(nl), Ok(_)) = (&out.engine, nonlinear, &out.engine_reference) {
         // The engine's own error: engine minus the exact model.
         let t = &nl.trajectory;
-        let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        // Up to where the exact model stopped, if it did.
+        let both = until(&idx, t.len().min(e.states.len()));
         for (state, unit) in [
             ("roll", "rad"),
             ("roll_rate", "rad/s"),
             ("steer", "rad"),
             ("yaw", "rad"),
         ] {
-            let vals = idx
+            let vals = both
                 .iter()
                 .map(|&k| {
                     let s = &e.states[k];
                     let (a, b) = match state {
-                        "roll" => (s.roll, get(&t.roll, k)),
-                        "roll_rate" => (s.roll_rate, get(&t.roll_rate, k)),
-                        "steer" => (s.steer, get(&t.steer, k)),
-                        _ => (s.yaw, get(&t.yaw, k)),
+                        "roll" => (s.roll, t.roll[k]),
+                        "roll_rate" => (s.roll_rate, t.roll_rate[k]),
+                        "steer" => (s.steer, t.steer[k]),
+                        _ => (s.yaw, t.yaw[k]),
                     };
                     a - b
                 })
@@ -524,62 +590,67 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         }
     }
     if let Some(r) = nonlinear.and_then(|m| m.nonlinear.as_ref()) {
-        let force =
-            |k: usize, f: &dyn Fn(&crate::analytic::whipple_nonlinear::NonlinearSample) -> f64| {
-                r.samples.get(k).map_or(f64::NAN, f)
-            };
+        let force = |f: &dyn Fn(&crate::analytic::whipple_nonlinear::NonlinearSample) -> f64| {
+            until(&idx, r.samples.len())
+                .iter()
+                .map(|&k| f(&r.samples[k]))
+                .collect()
+        };
         add(
             "plot/contact/normal_force/rear_whipple_nonlinear".into(),
             "rear",
             "N",
-            idx.iter()
-                .map(|&k| force(k, &|s| s.rear_force.normal))
-                .collect(),
+            force(&|s| s.rear_force.normal),
         );
         add(
             "plot/contact/normal_force/front_whipple_nonlinear".into(),
             "front",
             "N",
-            idx.iter()
-                .map(|&k| force(k, &|s| s.front_force.normal))
-                .collect(),
+            force(&|s| s.front_force.normal),
         );
     }
     let mut ghost_poses = Vec::new();
     for m in &out.models {
         let t = &m.trajectory;
-        let get = |v: &Vec<f64>, k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        // A model that stopped early (its state overflowed) has fewer samples: its series and
+        // its ghost end there (the recorder takes them shorter than the time grid).
+        let own = until(&idx, t.len());
+        let series = |v: &Vec<f64>| own.iter().map(|&k| v[k]).collect::<Vec<f64>>();
         add(
             format!("plot/roll/{}", m.name),
             &m.name,
             "rad",
-            idx.iter().map(|&k| get(&t.roll, k)).collect(),
+            series(&t.roll),
         );
         add(
             format!("plot/steer/{}", m.name),
             &m.name,
             "rad",
-            idx.iter().map(|&k| get(&t.steer, k)).collect(),
+            series(&t.steer),
         );
         add(
             format!("plot/yaw/{}", m.name),
             &m.name,
             "rad",
-            idx.iter().map(|&k| get(&t.yaw, k)).collect(),
+            series(&t.yaw),
         );
         if !t.steer_torque.is_empty() {
             add(
                 format!("plot/steer_torque/{}", m.name),
                 &m.name,
                 "N m",
-                idx.iter().map(|&k| get(&t.steer_torque, k)).collect(),
+                until(&idx, t.steer_torque.len())
+                    .iter()
+                    .map(|&k| t.steer_torque[k])
+                    .collect(),
             );
         }
         let against_itself = m.name == crate::analytic::whipple_nonlinear::NAME
             && out.scene.scene.models.reference == crate::scene::Reference::WhippleNonlinear;
         if let Some(r) = reference.as_ref().filter(|_| !against_itself) {
+            let both = until(&idx, t.len().min(r.len()));
             for (state, f, g) in [("roll", &t.roll, &r.roll), ("yaw", &t.yaw, &r.yaw)] {
-                let vals = idx.iter().map(|&k| get(f, k) - get(g, k)).collect();
+                let vals = both.iter().map(|&k| f[k] - g[k]).collect();
                 add(
                     format!("plot/error/{}/{state}", m.name),
                     &m.name,
@@ -591,9 +662,8 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         // Ghosts stand on both wheels: the exact pitch for their roll and steer, each solve
         // warm-started from the previous sample's.
         let mut pitch = 0.0;
-        let poses = idx
+        let poses = own
             .iter()
-            .filter(|&&k| k < t.len())
             .map(|&k| {
                 let q = Configuration {
                     x: t.x[k],
@@ -653,6 +723,12 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
         events: out.events.clone(),
         summary: summary_table(out),
     }
+}
+
+/// The logged sample indices `idx` below `len`: the logged grid of a series that ends after
+/// `len` samples (a model that stopped early).
+fn until(idx: &[usize], len: usize) -> &[usize] {
+    &idx[..idx.partition_point(|&k| k < len)]
 }
 
 /// Compact number formatting for messages: at most 6 decimals, trailing zeros dropped.

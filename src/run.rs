@@ -29,6 +29,179 @@ pub struct RunOptions {
     pub analytic_only: bool,
     /// Show a progress bar on a terminal.
     pub progress: bool,
+    /// A recording or a CSV will be made of the run (its logged samples then cost more
+    /// memory: see [`memory_estimate`]).
+    pub outputs: bool,
+}
+
+/// Resident memory a run keeps per engine step, bytes: the engine's state, its commanded
+/// steer and its trajectory for the comparison. Measured (`/usr/bin/time -v`, maximum RSS of
+/// `bikecheck run` at 40 s and 120 s, dt = 1 ms, logged every 1 s so that the logged samples
+/// do not count) as the slope between the two: 563 B a step with one model (whipple) and
+/// 1040 B with the five of `huang_balance`, so 444 B for the engine and
+/// [`MEMORY_PER_MODEL_STEP`] for each model; rounded up.
+pub const MEMORY_PER_ENGINE_STEP: f64 = 450.0;
+
+/// Resident memory a run keeps per step of each analytic model, bytes (its trajectory, and
+/// the nonlinear model's samples): (1040 - 563) / 4 = 119 B measured as for
+/// [`MEMORY_PER_ENGINE_STEP`]; rounded up.
+pub const MEMORY_PER_MODEL_STEP: f64 = 120.0;
+
+/// Resident memory per logged sample of the engine without outputs (its body poses), bytes:
+/// 345 B (five models) and 340 B (one) measured as the extra slope of logging every step
+/// over logging every second, `--no-rrd`.
+pub const MEMORY_PER_LOGGED_POSE: f64 = 350.0;
+
+/// Resident memory per logged sample of the engine with a recording and a CSV, bytes (the
+/// trace's series and poses, the recording's columns, the CSV text): 2951 B with one model
+/// and 4502 B with five measured as for [`MEMORY_PER_LOGGED_POSE`] with `--rrd --csv
+/// --json`, so 2563 B for the engine and [`MEMORY_PER_LOGGED_MODEL`] for each model; rounded
+/// up. (Shorter runs cost more per step: 5.7 kB a logged step between 20 s and 60 s, 7.8 kB
+/// between 10 s and 30 s, against 5.5 kB between 40 s and 120 s; the check matters for the
+/// long ones.)
+pub const MEMORY_PER_LOGGED_ENGINE: f64 = 2600.0;
+
+/// Resident memory per logged sample of each model with a recording and a CSV (its series
+/// and its ghost's poses), bytes: (4502 - 2951) / 4 = 388 B, measured as for
+/// [`MEMORY_PER_LOGGED_ENGINE`]; rounded up.
+pub const MEMORY_PER_LOGGED_MODEL: f64 = 390.0;
+
+/// What a run needs whatever its length, bytes: the program, rapier's world, the recorder's
+/// threads (37-63 MB measured at 40 s); rounded up.
+pub const MEMORY_BASE: f64 = 64e6;
+
+/// The resident memory a run of `steps` steps with `logged` logged samples and `models`
+/// analytic models needs, bytes; `engine`: the engine runs too; `outputs`: a recording or a
+/// CSV is made. From the measured slopes [`MEMORY_PER_ENGINE_STEP`] and the others; the
+/// default scene at 1e6 steps logged every 10 steps: 1.5 GB.
+pub fn memory_estimate(steps: f64, logged: f64, models: usize, engine: bool, outputs: bool) -> f64 {
+    let m = models as f64;
+    let per_step = m * MEMORY_PER_MODEL_STEP + if engine { MEMORY_PER_ENGINE_STEP } else { 0.0 };
+    let per_logged = match (engine, outputs) {
+        (true, true) => MEMORY_PER_LOGGED_ENGINE + m * MEMORY_PER_LOGGED_MODEL,
+        (false, true) => m * MEMORY_PER_LOGGED_MODEL,
+        (true, false) => MEMORY_PER_LOGGED_POSE,
+        (false, false) => 0.0,
+    };
+    MEMORY_BASE + steps * per_step + logged * per_logged
+}
+
+/// `MemAvailable` of a `/proc/meminfo` text, bytes; `None` when the line is missing or
+/// unreadable.
+pub fn parse_mem_available(meminfo: &str) -> Option<f64> {
+    let line = meminfo
+        .lines()
+        .find_map(|l| l.strip_prefix("MemAvailable:"))?;
+    let mut words = line.split_whitespace();
+    let value: f64 = words.next()?.parse().ok()?;
+    let unit = match words.next() {
+        Some("kB") => 1024.0,
+        None => 1.0,
+        Some(_) => return None,
+    };
+    Some(value * unit).filter(|v| v.is_finite())
+}
+
+/// The memory this machine has available now (`MemAvailable` of `/proc/meminfo`), bytes;
+/// `None` where it cannot be read (another system): the memory check is then skipped.
+pub fn mem_available() -> Option<f64> {
+    parse_mem_available(&std::fs::read_to_string("/proc/meminfo").ok()?)
+}
+
+/// The share of the available memory a run may plan to use: the rest is left for the other
+/// programs of the machine and for the estimate's own error (the measured slopes scatter by
+/// a few per cent between scenes).
+pub const MEMORY_HEADROOM: f64 = 0.9;
+
+/// Refuse, before it starts, a run whose `estimate` (bytes, [`memory_estimate`]) is above
+/// [`MEMORY_HEADROOM`] of `available` bytes (`None`: not known, nothing refused): the message
+/// names the estimate and the flags that shrink it.
+pub fn check_memory(
+    estimate: f64,
+    available: Option<f64>,
+    duration: f64,
+    dt: f64,
+    interval: f64,
+) -> anyhow::Result<()> {
+    let Some(available) = available else {
+        return Ok(());
+    };
+    if estimate <= MEMORY_HEADROOM * available {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "--duration {} s at --dt {} s, logged every {} s (--log-every), needs about {:.1} GB of \
+         memory, more than {:.0} % of the {:.1} GB this machine has available (MemAvailable in \
+         /proc/meminfo): a shorter --duration, a longer --dt or a longer --log-every makes it fit",
+        crate::report::fmt_g(duration),
+        crate::report::fmt_g(dt),
+        crate::report::fmt_g(interval),
+        estimate / 1e9,
+        100.0 * MEMORY_HEADROOM,
+        available / 1e9
+    )
+}
+
+/// How a requested model's run ended, as the table and the JSON (`models.NAME.status`,
+/// `models.NAME.reason`) report it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelStatus {
+    /// Ran the whole run and stayed within [`crate::report::DIVERGED_RELATIVE_RMS`] of its
+    /// reference (or had none).
+    Ok,
+    /// Stopped before the end of the run: its state stopped being finite (it overflowed), or
+    /// the nonlinear model's integrator gave up. Its time series end at `time`.
+    Stopped {
+        /// Time of its last sample, s.
+        time: f64,
+        /// Why, in words.
+        reason: String,
+    },
+    /// Ran to the end but ran away from its reference: a relative RMS error above
+    /// [`crate::report::DIVERGED_RELATIVE_RMS`] (shown as `diverged` in the table).
+    Diverged {
+        /// Which states, in words.
+        reason: String,
+    },
+    /// Could not run at all (e.g. the bicycle gives it a mass matrix that is not positive
+    /// definite); it has no time series.
+    NotRun {
+        /// Why, in words.
+        reason: String,
+    },
+}
+
+impl ModelStatus {
+    /// `ok`, `stopped`, `diverged` or `not_run`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModelStatus::Ok => "ok",
+            ModelStatus::Stopped { .. } => "stopped",
+            ModelStatus::Diverged { .. } => "diverged",
+            ModelStatus::NotRun { .. } => "not_run",
+        }
+    }
+
+    /// Why the model is not `ok`; `None` when it is.
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            ModelStatus::Ok => None,
+            ModelStatus::Stopped { reason, .. }
+            | ModelStatus::Diverged { reason }
+            | ModelStatus::NotRun { reason } => Some(reason),
+        }
+    }
+}
+
+/// A requested model that could not run: no time series, only the reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NotRunModel {
+    /// Model name, as in `models.run`.
+    pub name: String,
+    /// The drive it was asked to run with.
+    pub drive: DriveMode,
+    /// Always [`ModelStatus::NotRun`], with the reason.
+    pub status: ModelStatus,
 }
 
 /// One analytic model's run and its comparison with the engine.
@@ -47,6 +220,8 @@ pub struct ModelRun {
     pub metrics: BTreeMap<String, StateMetrics>,
     /// The nonlinear Whipple model's full samples and how its run ended (that model only).
     pub nonlinear: Option<NonlinearRun>,
+    /// How its run ended: `ok`, `stopped` (its series end early) or `diverged`.
+    pub status: ModelStatus,
 }
 
 /// The engine's own error, measured against the exact nonlinear Whipple model.
@@ -90,8 +265,10 @@ pub struct RunOutput {
     pub duration: f64,
     /// The engine run, unless analytic-only.
     pub engine: Option<EngineRun>,
-    /// Each model's run.
+    /// Each model's run, in `models.run` order (the models that ran).
     pub models: Vec<ModelRun>,
+    /// The requested models that could not run, with the reason, in `models.run` order.
+    pub not_run: Vec<NotRunModel>,
     /// The engine's own error against the nonlinear Whipple model, or why it is not measured.
     pub engine_reference: Result<EngineReference, String>,
     /// Residual audit (needs the engine).
@@ -229,6 +406,20 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     }
     let n = (duration / dt).round() as usize + 1;
     let log_stride = ((sc.outputs.interval(dt) / dt).round() as usize).max(1);
+    let estimate = memory_estimate(
+        n as f64,
+        (n / log_stride + 1) as f64,
+        sc.models.run.len(),
+        !opts.analytic_only,
+        opts.outputs,
+    );
+    check_memory(
+        estimate,
+        mem_available(),
+        duration,
+        dt,
+        log_stride as f64 * dt,
+    )?;
     let rider = rider_of(scene, &bicycle)?;
     let signal = signal_of(scene)?;
     let mut events = Vec::new();
@@ -290,6 +481,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         });
     }
     let mut driven = Vec::new();
+    let mut not_run = Vec::new();
     for name in &sc.models.run {
         match drive::model(
             name,
@@ -304,20 +496,29 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             engine.as_ref().map_or(&[][..], |e| &e.states[..]),
         ) {
             Ok(d) => {
-                if let Some(stop) = d.nonlinear.as_ref().and_then(|r| r.stop.as_ref()) {
+                if let Some((time, reason)) = stop_of(&d, n_models) {
                     events.push(crate::trace::Event {
-                        time: stop.time,
+                        time,
                         level: "warn",
-                        text: format!("{name} stopped at t = {:.3} s: {}", stop.time, stop.reason),
+                        text: format!("{name} stopped at t = {time:.3} s: {reason}"),
                     });
                 }
                 driven.push((name.clone(), d));
             }
-            Err(e) => events.push(crate::trace::Event {
-                time: 0.0,
-                level: "warn",
-                text: format!("{name} not run: {e}"),
-            }),
+            Err(e) => {
+                events.push(crate::trace::Event {
+                    time: 0.0,
+                    level: "warn",
+                    text: format!("{name} not run: {e}"),
+                });
+                not_run.push(NotRunModel {
+                    name: name.clone(),
+                    drive,
+                    status: ModelStatus::NotRun {
+                        reason: format!("{e:#}"),
+                    },
+                });
+            }
         }
     }
     let engine_trajectory = engine.as_ref().map(EngineRun::trajectory);
@@ -339,7 +540,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             nonlinear_run.map(|d| &d.trajectory)
         }
     };
-    let mut models = Vec::new();
+    let mut all_metrics = Vec::new();
     for (name, d) in &driven {
         let against_itself =
             sc.models.reference == Reference::WhippleNonlinear && name == nonlinear::NAME;
@@ -356,14 +557,7 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
                 });
             }
         }
-        models.push(ModelRun {
-            name: name.clone(),
-            drive: d.drive,
-            note: d.note.clone(),
-            trajectory: d.trajectory.clone(),
-            metrics,
-            nonlinear: d.nonlinear.clone(),
-        });
+        all_metrics.push(metrics);
     }
     let engine_reference = engine_reference(
         engine_trajectory.as_ref(),
@@ -371,6 +565,23 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         sc,
         opts.analytic_only,
     );
+    // The model runs move into the output (a long run's series are its bulk: no copies).
+    let models: Vec<ModelRun> = driven
+        .into_iter()
+        .zip(all_metrics)
+        .map(|((name, d), metrics)| {
+            let status = status_of(&d, &metrics, n_models);
+            ModelRun {
+                name,
+                drive: d.drive,
+                note: d.note,
+                trajectory: d.trajectory,
+                metrics,
+                nonlinear: d.nonlinear,
+                status,
+            }
+        })
+        .collect();
     if let Ok(r) = &engine_reference {
         if let (Some(t), Some(why)) = (r.valid_until, &r.contact_lost) {
             events.push(crate::trace::Event {
@@ -402,12 +613,56 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         duration,
         engine,
         models,
+        not_run,
         engine_reference,
         residuals,
         rider_gains: rider.map(|r| r.gains),
         reductions,
         events,
     })
+}
+
+/// Where and why a model run that was asked for `n` samples stopped early: the time of its
+/// last sample and the reason (the nonlinear model's own, else an overflow); `None` when it
+/// ran them all.
+fn stop_of(d: &drive::Driven, n: usize) -> Option<(f64, String)> {
+    let own = d.nonlinear.as_ref().and_then(|r| r.stop.as_ref());
+    if d.trajectory.len() >= n && own.is_none() {
+        return None;
+    }
+    let last = d.trajectory.time.last().copied().unwrap_or(0.0);
+    Some(match own {
+        Some(stop) => (stop.time, stop.reason.clone()),
+        None => (
+            last,
+            "its state is not finite one step later (its numbers overflowed): its series end \
+             here"
+                .to_string(),
+        ),
+    })
+}
+
+/// How a model's run ended (see [`ModelStatus`]): stopped before `n` samples, else diverged
+/// from its reference by [`crate::report::diverged`], else ok.
+fn status_of(d: &drive::Driven, metrics: &BTreeMap<String, StateMetrics>, n: usize) -> ModelStatus {
+    if let Some((time, reason)) = stop_of(d, n) {
+        return ModelStatus::Stopped { time, reason };
+    }
+    let away: Vec<&str> = metrics
+        .iter()
+        .filter(|(_, m)| crate::report::diverged(m.relative_rms))
+        .map(|(state, _)| state.as_str())
+        .collect();
+    if away.is_empty() {
+        return ModelStatus::Ok;
+    }
+    ModelStatus::Diverged {
+        reason: format!(
+            "{} error above {} % of the reference's RMS: it ran away from its reference",
+            away.join(", "),
+            crate::report::fmt_g(100.0 * crate::report::DIVERGED_RELATIVE_RMS)
+        ),
+    }
 }
 
 /// Error metrics of `tr` against `reference` (the engine's or the nonlinear model's
@@ -535,4 +790,38 @@ pub fn reductions_text(b: &Bicycle, reading: InertiaReading) -> anyhow::Result<S
         Err(e) => s.push_str(&format!("whipple_nonlinear: {e}\n")),
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mem_available_is_read_in_bytes_or_not_at_all() {
+        let meminfo =
+            "MemTotal:       24683540 kB\nMemFree:         1000 kB\nMemAvailable:   23836024 kB\n";
+        assert_eq!(parse_mem_available(meminfo), Some(23836024.0 * 1024.0));
+        assert_eq!(parse_mem_available("MemTotal: 5 kB\n"), None);
+        assert_eq!(parse_mem_available("MemAvailable: lots kB\n"), None);
+        assert_eq!(parse_mem_available("MemAvailable: 5 MB\n"), None);
+    }
+
+    #[test]
+    fn a_run_is_refused_only_above_the_headroom_of_known_memory() {
+        let gb = 1e9;
+        assert!(check_memory(8.9 * gb, Some(10.0 * gb), 10.0, 0.001, 0.01).is_ok());
+        assert!(check_memory(1e15, None, 10.0, 0.001, 0.01).is_ok());
+        let e = check_memory(9.5 * gb, Some(10.0 * gb), 3600.0, 0.001, 0.01)
+            .unwrap_err()
+            .to_string();
+        for part in [
+            "9.5 GB",
+            "10.0 GB",
+            "--duration 3600",
+            "--dt 0.001",
+            "--log-every",
+        ] {
+            assert!(e.contains(part), "{part} in {e}");
+        }
+    }
 }
