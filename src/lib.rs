@@ -14,6 +14,7 @@ pub mod compare;
 pub mod control;
 pub mod drive;
 pub mod engine;
+pub mod input;
 pub mod plot;
 pub mod range;
 pub mod record;
