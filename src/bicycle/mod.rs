@@ -15,18 +15,22 @@
 //!
 //! Submodules: [`presets`] (named parameter sets with their sources), [`params_file`]
 //! (BicycleParameters `*Benchmark.txt` and YAML import, `*Benchmark.txt` export), [`mjcf`]
-//! (MuJoCo MJCF export), [`derived`] (mass, mass centre, inertia about the rear contact line).
+//! (MuJoCo MJCF export), [`derived`] (mass, mass centre, inertia about the rear contact line),
+//! [`plausible`] (the ranges real bicycles fall in).
 //!
 //! Validation comes in two strengths: [`Bicycle::check`] refuses impossible values (negative
 //! mass, NaN, a tensor that is not positive semi-definite, ...) and turns a measured inertia
 //! whose principal moments break the triangle inequality into an [`InertiaWarning`]; the
 //! analytic models use it. [`Bicycle::validate`] also refuses such an inertia: the engine uses
-//! it, since a rigid body of a physics engine must be physically realisable.
+//! it, since a rigid body of a physics engine must be physically realisable. What passes both
+//! but no real bicycle has (a trail of 5 m, g = 1e-300) is listed by [`Bicycle::implausible`]
+//! for warnings.
 
 pub mod derived;
 pub mod geometry;
 pub mod mjcf;
 pub mod params_file;
+pub mod plausible;
 pub mod presets;
 
 use serde::{Deserialize, Serialize};
@@ -142,7 +146,7 @@ pub fn parameter_doc(key: &str) -> Option<(&'static str, &'static str)> {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParameterError {
     /// A parameter's value is outside what is physically allowed.
-    #[error("bicycle '{bicycle}': parameter {field} = {value} is not allowed: {allowed}")]
+    #[error("bicycle '{bicycle}': parameter {field} = {} is not allowed: {allowed}", crate::input::fmt_num(*value))]
     Invalid {
         /// Name of the bicycle.
         bicycle: String,
@@ -376,6 +380,12 @@ impl Bicycle {
         ]
     }
 
+    /// The parameters outside the ranges of real bicycles (see [`plausible`]): the models run
+    /// them, but no real bicycle has them. For a bicycle that passed [`Bicycle::check`].
+    pub fn implausible(&self) -> Vec<plausible::Implausible> {
+        plausible::implausible(self)
+    }
+
     /// Total mass and mass centre; see [`derived::MassProperties`].
     pub fn mass_properties(&self) -> derived::MassProperties {
         derived::MassProperties::of(self)
@@ -480,12 +490,7 @@ impl fmt::Display for InertiaWarning {
 
 /// `x` with 4 significant digits, plain between 1e-3 and 1e4, else in exponent form.
 fn sig4(x: f64) -> String {
-    let a = x.abs();
-    if a == 0.0 || !(1e-3..1e4).contains(&a) {
-        return format!("{x:.3e}");
-    }
-    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
-    format!("{x:.decimals$}")
+    crate::input::fmt_sig(x)
 }
 
 /// Print each warning to stderr as `warning: ...`, once per process: the same bicycle resolved
