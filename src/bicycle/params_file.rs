@@ -36,14 +36,10 @@ use std::path::Path;
 /// Why a parameter file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsFileError {
-    /// The file could not be read.
-    #[error("{path}: cannot read")]
-    Io {
-        /// File path.
-        path: String,
-        /// Underlying error.
-        source: std::io::Error,
-    },
+    /// The file could not be read: missing, not a regular file, larger than
+    /// [`crate::input::MAX_INPUT_BYTES`], or not UTF-8 (the message says which).
+    #[error(transparent)]
+    Io(crate::input::InputError),
     /// A line is not of the form `name = value[+/-uncertainty]`, or a name is unknown or
     /// repeated, or a redundant key disagrees with the value it repeats.
     #[error("{path}:{line}: {message}")]
@@ -97,6 +93,9 @@ pub struct ParameterFile {
     pub ignored: Vec<IgnoredKey>,
     /// Measured inertias outside the triangle inequality ([`Bicycle::check`]).
     pub warnings: Vec<InertiaWarning>,
+    /// Parameters outside the ranges of real bicycles ([`Bicycle::implausible`]), each with
+    /// the line it was given on.
+    pub implausible: Vec<(usize, super::plausible::Implausible)>,
 }
 
 /// What a key of a parameter file is.
@@ -187,7 +186,18 @@ fn parse_value(text: &str) -> Result<(f64, f64), String> {
             .ok_or_else(|| format!("{what} '{}' is not a finite number", s.trim()))
     };
     match text.split_once("+/-") {
-        Some((v, u)) => Ok((number(v, "value")?, number(u, "uncertainty")?)),
+        Some((v, u)) => {
+            let (v, u) = (number(v, "value")?, number(u, "uncertainty")?);
+            // A standard uncertainty is a standard deviation: `-0.01` is no smaller than `0.01`
+            // and is a typo, not a measurement.
+            if u < 0.0 {
+                return Err(format!(
+                    "uncertainty '{}' is negative: a standard uncertainty (a standard deviation) >= 0 is allowed",
+                    crate::input::fmt_num(u)
+                ));
+            }
+            Ok((v, u))
+        }
         None => Ok((number(text, "value")?, 0.0)),
     }
 }
@@ -222,10 +232,28 @@ pub fn parse(text: &str, path: &str) -> Result<ParameterFile, ParamsFileError> {
         for part in rhs.split(',') {
             values.push(parse_value(part).map_err(|m| line_err(n, format!("{name}: {m}")))?);
         }
-        // The mean of independent values: its uncertainty is sqrt(sum u^2) / n.
+        // The mean of independent values: its uncertainty is sqrt(sum u^2) / n, summed scaled
+        // by the largest u so that a finite 1e307 does not square to inf. A sum that overflows
+        // is summed scaled by 1/n instead (two values of 1e308 average to 1e308, not inf).
         let k = values.len() as f64;
-        let value = values.iter().map(|(v, _)| v).sum::<f64>() / k;
-        let uncertainty = values.iter().map(|(_, u)| u * u).sum::<f64>().sqrt() / k;
+        let sum = values.iter().map(|(v, _)| v).sum::<f64>();
+        let value = if sum.is_finite() {
+            sum / k
+        } else {
+            values.iter().map(|(v, _)| v / k).sum::<f64>()
+        };
+        let u_max = values.iter().map(|(_, u)| *u).fold(0.0, f64::max);
+        let uncertainty = if u_max > 0.0 {
+            u_max
+                * values
+                    .iter()
+                    .map(|(_, u)| (u / u_max).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                / k
+        } else {
+            0.0
+        };
         entries.push(Entry {
             key: name.to_string(),
             value,
@@ -339,19 +367,25 @@ fn assemble(
     let mut bicycle = presets::benchmark();
     bicycle.name = name;
     let mut uncertainty = BTreeMap::new();
-    for (key, (value, unc, _)) in values {
-        bicycle.set(&key, value).expect("key checked above");
-        uncertainty.insert(key, unc);
+    for (key, (value, unc, _)) in &values {
+        bicycle.set(key, *value).expect("key checked above");
+        uncertainty.insert(key.clone(), *unc);
     }
     let warnings = bicycle.check().map_err(|reason| ParamsFileError::Invalid {
         path: path.to_string(),
         reason,
     })?;
+    let implausible = bicycle
+        .implausible()
+        .into_iter()
+        .map(|i| (values.get(i.key).map_or(0, |v| v.2), i))
+        .collect();
     Ok(ParameterFile {
         bicycle,
         uncertainty,
         ignored,
         warnings,
+        implausible,
     })
 }
 
@@ -593,10 +627,7 @@ pub fn is_yaml(path: &Path) -> bool {
 /// otherwise.
 pub fn load(path: &Path) -> Result<ParameterFile, ParamsFileError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ParamsFileError::Io {
-        path: shown.clone(),
-        source,
-    })?;
+    let text = crate::input::read_to_string(path).map_err(ParamsFileError::Io)?;
     if is_yaml(path) {
         parse_yaml(&text, &shown)
     } else {
@@ -656,9 +687,20 @@ pub fn note_ignored_once(f: &ParameterFile, path: &str) {
     );
 }
 
+/// Print (once per process, to stderr) each parameter of the file at `path` that no real
+/// bicycle has: `warning: FILE:LINE: c = 5 m (trail) is outside what real bicycles have: ...`.
+pub fn warn_implausible_once(f: &ParameterFile, path: &str) {
+    for (line, i) in &f.implausible {
+        super::print_once(
+            "warning",
+            &format!("{path}:{line}: {i}; the models use it as given"),
+        );
+    }
+}
+
 /// Resolve `--bicycle NAME|FILE`: a preset name, or a path to a BicycleParameters file
-/// (`*Benchmark.txt` or a `.yml` parameter set). A file's inertia warnings are printed to
-/// stderr once ([`super::warn_once`]).
+/// (`*Benchmark.txt` or a `.yml` parameter set). A file's inertia warnings and implausible
+/// parameters are printed to stderr once ([`super::warn_once`], [`warn_implausible_once`]).
 pub fn resolve(spec: &str) -> anyhow::Result<Bicycle> {
     if let Some(b) = presets::by_name(spec) {
         return Ok(b);
@@ -667,6 +709,7 @@ pub fn resolve(spec: &str) -> anyhow::Result<Bicycle> {
     if path.exists() {
         let f = load(path)?;
         super::warn_once(&f.warnings);
+        warn_implausible_once(&f, spec);
         note_ignored_once(&f, spec);
         return Ok(f.bicycle);
     }
