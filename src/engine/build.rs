@@ -158,8 +158,9 @@ pub(crate) fn check_settings(b: &Bicycle, s: &EngineSettings) -> Result<(), Engi
             "1 to 100 iterations",
         ));
     }
-    if !(s.friction.is_finite() && s.friction >= 0.0) {
-        return Err(bad("friction", s.friction, "a Coulomb coefficient >= 0"));
+    // Without friction the tyres cannot roll: the wheels spin freely and the bicycle slides.
+    if !(s.friction.is_finite() && s.friction > 0.0) {
+        return Err(bad("friction", s.friction, "a Coulomb coefficient > 0"));
     }
     if let ContactSoftness::StepTied {
         dt_omega,

@@ -31,6 +31,7 @@ mod measure;
 
 use crate::bicycle::geometry::BicyclePose;
 use crate::bicycle::{Bicycle, ParameterError};
+use crate::input::{fmt_num, fmt_sig};
 use build::{Scene, FRONT_FRAME, FRONT_WHEEL, REAR_FRAME, REAR_WHEEL};
 use nalgebra::{Point3, Vector3};
 
@@ -272,7 +273,7 @@ pub struct EngineState {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EngineError {
     /// The bicycle has a parameter the engine cannot simulate (e.g. a zero wheel radius).
-    #[error("the engine cannot simulate {field} = {value}: {why}")]
+    #[error("the engine cannot simulate {field} = {}: {why}", fmt_num(*value))]
     Unsupported {
         /// Parameter key or quantity.
         field: String,
@@ -282,7 +283,7 @@ pub enum EngineError {
         why: String,
     },
     /// A setting or input out of range.
-    #[error("invalid engine setting {field} = {value}: expected {why}")]
+    #[error("invalid engine setting {field} = {}: expected {why}", fmt_num(*value))]
     InvalidSetting {
         /// Setting name.
         field: String,
@@ -300,7 +301,15 @@ pub enum EngineError {
     NonFinite {
         /// Time of the step that diverged, s.
         time: f64,
-        /// Which quantity went bad, and the last finite state.
+        /// Which quantity went bad with its value, and the likely cause (short: the last
+        /// finite state is [`Engine::state`]).
+        state: String,
+    },
+    /// The initial state is already beyond what the engine integrates (a quantity
+    /// non-finite, or a body faster than [`DIVERGENCE_SPEED`]): nothing was simulated.
+    #[error("the engine cannot start: {state}")]
+    InitialState {
+        /// Which quantity, its value, and the likely cause.
         state: String,
     },
     /// rapier refused something while building the scene.
@@ -311,6 +320,118 @@ pub enum EngineError {
 /// A body speed (m/s, or rad/s times 1 m) above which the simulation is declared diverged:
 /// no bicycle gets there, and beyond it the numbers only grow until they overflow.
 pub const DIVERGENCE_SPEED: f64 = 1.0e6;
+
+/// Refuse a bicycle the engine cannot simulate, naming the field: a wheel without radius,
+/// mass or inertia, a massless body ([`EngineError::Unsupported`]), or parameters that fail
+/// [`Bicycle::validate`] ([`EngineError::Parameters`]). [`Engine::new`] checks the same.
+pub fn check_bicycle(b: &Bicycle) -> Result<(), EngineError> {
+    build::check_supported(b)?;
+    b.validate().map_err(EngineError::Parameters)
+}
+
+/// A quantity that left the range the engine integrates: not finite, or beyond
+/// [`DIVERGENCE_SPEED`].
+#[derive(Debug, Clone, PartialEq)]
+struct OutOfRange {
+    /// The quantity, e.g. `rear wheel angular speed`.
+    what: String,
+    /// Its value (NaN or infinite when it became non-finite).
+    value: f64,
+    /// Its unit.
+    unit: &'static str,
+}
+
+impl OutOfRange {
+    fn non_finite(what: impl Into<String>, value: f64) -> Self {
+        OutOfRange {
+            what: what.into(),
+            value,
+            unit: "",
+        }
+    }
+}
+
+impl std::fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.value.is_finite() {
+            write!(
+                f,
+                "{} {} {} is beyond the divergence limit {DIVERGENCE_SPEED:e} {}",
+                self.what,
+                fmt_sig(self.value),
+                self.unit,
+                self.unit
+            )
+        } else {
+            write!(f, "{} became non-finite ({})", self.what, self.value)
+        }
+    }
+}
+
+/// The magnitude of `v` without overflow (a plain norm of (1e300, 0, 0) squares to inf).
+fn magnitude(v: &Vector3<f64>) -> f64 {
+    let m = v.amax();
+    if m == 0.0 || !m.is_finite() {
+        m
+    } else {
+        m * (v / m).norm()
+    }
+}
+
+/// The likely cause of an initial state beyond the engine's range: a wheel spun beyond the
+/// limit by `speed / r` (a tiny radius), an initial speed or rate within a factor 10 of the
+/// limit, or an implausible parameter.
+fn initial_cause(b: &Bicycle, init: &InitialState) -> String {
+    let mut causes = Vec::new();
+    for (key, r) in [("rR", b.rear_wheel.radius), ("rF", b.front_wheel.radius)] {
+        let spin = (init.speed / r).abs();
+        if spin > DIVERGENCE_SPEED {
+            causes.push(format!(
+                "{key} = {} m spins its wheel at speed / {key} = {} rad/s: far too small a wheel",
+                fmt_num(r),
+                fmt_sig(spin)
+            ));
+        }
+    }
+    for (name, v, unit) in [
+        ("speed", init.speed, "m/s"),
+        ("roll_rate", init.roll_rate, "rad/s"),
+        ("steer_rate", init.steer_rate, "rad/s"),
+    ] {
+        if v.abs() > 0.1 * DIVERGENCE_SPEED {
+            causes.push(format!(
+                "initial {name} = {} {unit}, far beyond any bicycle's",
+                fmt_num(v)
+            ));
+        }
+    }
+    if causes.is_empty() {
+        causes.extend(parameter_cause(b));
+    }
+    match causes.is_empty() {
+        true => "likely cause: an initial speed or rate far beyond a bicycle's".into(),
+        false => format!("likely cause: {}", causes.join("; ")),
+    }
+}
+
+/// The bicycle's implausible parameters as a likely cause of a divergence, if it has any.
+fn parameter_cause(b: &Bicycle) -> Option<String> {
+    let found = b.implausible();
+    if found.is_empty() {
+        return None;
+    }
+    let list: Vec<String> = found
+        .iter()
+        .map(|i| {
+            let unit = crate::bicycle::parameter_doc(i.key).map_or("", |d| d.0);
+            format!("{} = {} {unit}", i.key, fmt_num(i.value))
+        })
+        .collect();
+    Some(format!(
+        "{}, outside the range of real bicycles",
+        list.join(", ")
+    ))
+}
 
 /// The benchmark bicycle in rapier.
 pub struct Engine {
@@ -330,6 +451,9 @@ pub struct Engine {
     last: EngineState,
     /// Set once the simulation diverged: every further step returns it.
     failed: Option<EngineError>,
+    /// The bicycle's implausible parameters, the likely cause of a divergence (see
+    /// [`parameter_cause`]).
+    parameter_cause: Option<String>,
 }
 
 impl Engine {
@@ -380,10 +504,10 @@ impl Engine {
             drive_torque: 0.0,
             last: EngineState::default(),
             failed: None,
+            parameter_cause: parameter_cause(b),
         };
-        e.last = e.measure().map_err(|bad| EngineError::NonFinite {
-            time: 0.0,
-            state: format!("{bad} non-finite in the initial state"),
+        e.last = e.measure().map_err(|bad| EngineError::InitialState {
+            state: format!("{bad} in the initial state; {}", initial_cause(b, init)),
         })?;
         Ok(e)
     }
@@ -432,7 +556,7 @@ impl Engine {
                 self.last = state;
                 Ok(())
             }
-            Err(bad) => Err(self.fail(bad)),
+            Err(bad) => Err(self.fail(bad.to_string())),
         }
     }
 
@@ -468,11 +592,22 @@ impl Engine {
         &self.settings
     }
 
-    /// Record a divergence and return its error.
+    /// Record a divergence and return its error: what went wrong and the likely cause, short
+    /// (the last finite state is [`Engine::state`], not printed).
     fn fail(&mut self, what: String) -> EngineError {
+        let cause = match (&self.parameter_cause, self.steer_input) {
+            (Some(p), _) => p.clone(),
+            (None, SteerInput::Torque(t)) if t.abs() > 1e3 => {
+                format!("a steer torque input of {} N m", fmt_num(t))
+            }
+            _ => format!(
+                "a step dt = {} s too long for this bicycle and its inputs (a smaller dt may run)",
+                fmt_num(self.settings.dt)
+            ),
+        };
         let e = EngineError::NonFinite {
             time: self.time,
-            state: format!("{what}; last finite state: {:?}", self.last),
+            state: format!("{what}; likely cause: {cause}"),
         };
         self.failed = Some(e.clone());
         e
@@ -565,32 +700,55 @@ impl Engine {
     }
 
     /// Read the state; on a non-finite or diverged quantity, say which.
-    fn measure(&self) -> Result<EngineState, String> {
+    fn measure(&self) -> Result<EngineState, OutOfRange> {
+        let missing = |what: &str| OutOfRange::non_finite(format!("{what} (missing)"), f64::NAN);
         let scene = &self.scene;
-        let mb = measure::multibody(scene).ok_or("multibody missing")?;
-        if let Some(i) = mb
+        let mb = measure::multibody(scene).ok_or_else(|| missing("multibody"))?;
+        if let Some((i, x)) = mb
             .generalized_velocity()
             .iter()
-            .position(|x| !x.is_finite())
+            .enumerate()
+            .find(|(_, x)| !x.is_finite())
         {
-            return Err(format!("generalised velocity {i}"));
+            return Err(OutOfRange::non_finite(
+                format!("generalised velocity {i}"),
+                *x,
+            ));
         }
-        let s = measure::body_states(scene).ok_or("multibody link missing")?;
+        let s = measure::body_states(scene).ok_or_else(|| missing("multibody link"))?;
         let names = ["rear frame", "rear wheel", "front frame", "front wheel"];
         for (i, b) in s.iter().enumerate() {
-            let finite = b.pose.translation.vector.iter().all(|x| x.is_finite())
-                && b.pose.rotation.coords.iter().all(|x| x.is_finite())
-                && b.v.iter().chain(b.w.iter()).all(|x| x.is_finite());
-            if !finite {
-                return Err(format!("{} pose or velocity", names[i]));
+            let parts = [
+                (
+                    "position",
+                    b.pose
+                        .translation
+                        .vector
+                        .iter()
+                        .copied()
+                        .collect::<Vec<_>>(),
+                ),
+                (
+                    "orientation",
+                    b.pose.rotation.coords.iter().copied().collect(),
+                ),
+                ("velocity", b.v.iter().copied().collect()),
+                ("angular velocity", b.w.iter().copied().collect()),
+            ];
+            for (part, values) in parts {
+                if let Some(x) = values.iter().find(|x| !x.is_finite()) {
+                    return Err(OutOfRange::non_finite(format!("{} {part}", names[i]), *x));
+                }
             }
-            if b.v.norm() > DIVERGENCE_SPEED || b.w.norm() > DIVERGENCE_SPEED {
-                return Err(format!(
-                    "{} speed {:.3e} m/s, angular speed {:.3e} rad/s beyond {DIVERGENCE_SPEED:e}",
-                    names[i],
-                    b.v.norm(),
-                    b.w.norm()
-                ));
+            for (what, v, unit) in [("speed", &b.v, "m/s"), ("angular speed", &b.w, "rad/s")] {
+                let m = magnitude(v);
+                if m > DIVERGENCE_SPEED {
+                    return Err(OutOfRange {
+                        what: format!("{} {what}", names[i]),
+                        value: m,
+                        unit,
+                    });
+                }
             }
         }
         let m = &scene.model;
@@ -603,7 +761,7 @@ impl Engine {
         let q_steer = mb
             .link(scene.links[FRONT_FRAME])
             .map(|l| l.joint.coords()[3]);
-        let q_steer = q_steer.ok_or("steer link missing")?;
+        let q_steer = q_steer.ok_or_else(|| missing("steer link"))?;
         let qd = mb.generalized_velocity();
         let dt = self.settings.dt;
         let tyre_info = |k: usize, wheel: usize, contact: &Point3<f64>| {
@@ -675,8 +833,8 @@ impl Engine {
             mass_centre: com.into(),
         };
         let fields = state_fields(&state);
-        if let Some((name, _)) = fields.iter().find(|(_, v)| !v.is_finite()) {
-            return Err((*name).to_string());
+        if let Some((name, v)) = fields.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(OutOfRange::non_finite(*name, *v));
         }
         Ok(state)
     }
