@@ -153,6 +153,10 @@ struct RunArgs {
     /// Run the analytic models only (no engine), each in closed loop.
     #[arg(long)]
     analytic_only: bool,
+    /// Refuse what no real bicycle has (a trail of 5 m, g = 1e-300, ...; the README lists the
+    /// ranges) instead of warning about it.
+    #[arg(long)]
+    strict: bool,
 }
 
 fn parse_speeds(s: &str) -> Result<Vec<f64>> {
@@ -353,7 +357,12 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
         .scene
         .clone()
         .unwrap_or_else(|| scene::EMBEDDED[0].0.to_string());
-    let mut loaded = LoadedScene::load(&spec)?;
+    let policy = if args.strict {
+        scene::Plausibility::Refuse
+    } else {
+        scene::Plausibility::Warn
+    };
+    let mut loaded = LoadedScene::load_with(&spec, policy)?;
     if let Some(d) = args.drive {
         loaded.scene.models.drive = d;
     }
@@ -384,7 +393,10 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     if let Some(le) = args.log_every {
         if !(le.is_finite() && le >= dt && le <= duration) {
             anyhow::bail!(
-                "--log-every {le}: an interval from dt ({dt} s) to the duration ({duration} s) is allowed"
+                "--log-every {}: an interval from dt ({} s) to the duration ({} s) is allowed",
+                bikecheck::input::fmt_num(le),
+                bikecheck::input::fmt_num(dt),
+                bikecheck::input::fmt_num(duration)
             );
         }
         loaded.scene.outputs.log_every = Some(le);

@@ -14,7 +14,8 @@ use crate::control::{self, PdGains, Rider};
 use crate::drive::{self, SampledSteer};
 pub use crate::drive::{progress_bar, stitch_restarts, EngineRun, FALL_ROLL};
 use crate::engine::EngineState;
-use crate::scene::{DriveMode, LoadedScene, Reference, SteerSpec};
+use crate::input::fmt_num;
+use crate::scene::{DriveMode, LoadedScene, Reference, SteerSpec, Timing};
 use crate::signal::TimeSignal;
 use std::collections::BTreeMap;
 
@@ -210,25 +211,29 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let bicycle = scene.bicycle()?;
     let dt = opts.dt.unwrap_or(sc.dt);
     let duration = opts.duration.unwrap_or(sc.duration);
-    if !(dt > 0.0 && dt <= 0.02 && dt.is_finite()) {
-        anyhow::bail!("--dt {dt}: a step 0 < dt <= 0.02 s is allowed");
-    }
-    // Every engine state is kept (a few hundred bytes a step): the same limits as scene files.
-    if !(duration.is_finite()
-        && duration >= 2.0 * dt
-        && duration <= 3600.0
-        && duration / dt <= 2.0e7)
-    {
-        anyhow::bail!(
-            "--duration {duration}: a duration from two steps ({} s) to 3600 s, of at most 2e7 steps, is allowed",
-            2.0 * dt
-        );
+    // Every engine state is kept (a few hundred bytes a step): the same limits as scene files,
+    // and when only the two together break them, the one the command line changed is blamed.
+    let changed = match (opts.dt, opts.duration) {
+        (Some(_), None) => Some(Timing::Dt),
+        (None, Some(_)) => Some(Timing::Duration),
+        _ => None,
+    };
+    if let Err((which, allowed)) = crate::scene::check_timing(dt, duration, changed) {
+        let (flag, value) = match which {
+            Timing::Dt => ("--dt", dt),
+            Timing::Duration => ("--duration", duration),
+        };
+        anyhow::bail!("{flag} {}: {allowed} is allowed", fmt_num(value));
     }
     if let Some(le) = sc.outputs.log_every.filter(|le| *le < dt || *le > duration) {
         anyhow::bail!("outputs.log_every = {le} s of {}: must lie between dt ({dt} s) and the duration ({duration} s)", scene.origin);
     }
     let n = (duration / dt).round() as usize + 1;
     let log_stride = ((sc.outputs.interval(dt) / dt).round() as usize).max(1);
+    // A bicycle the engine cannot simulate is refused here, located in the scene file.
+    if !opts.analytic_only {
+        scene.check_engine(&bicycle)?;
+    }
     let rider = rider_of(scene, &bicycle)?;
     let signal = signal_of(scene)?;
     let mut events = Vec::new();

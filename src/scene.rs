@@ -8,6 +8,7 @@
 
 use crate::analytic::huang::{Eq18Reading, Eq19Inertia, InertiaReading};
 use crate::bicycle::{params_file, presets, Bicycle};
+use crate::input::{self, fmt_num};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -477,14 +478,10 @@ impl OutputsSpec {
 /// A scene that cannot be used, located in its file.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    /// The file cannot be read.
-    #[error("{path}: cannot read")]
-    Io {
-        /// File path.
-        path: String,
-        /// Underlying error.
-        source: std::io::Error,
-    },
+    /// The file cannot be read: missing, not a regular file, larger than
+    /// [`input::MAX_INPUT_BYTES`], or not UTF-8 (the message says which).
+    #[error(transparent)]
+    Io(input::InputError),
     /// TOML syntax, unknown key or wrong type (the message has line, column and key).
     #[error("{path}: {message}")]
     Parse {
@@ -507,6 +504,9 @@ pub enum SceneError {
         /// What is allowed.
         allowed: String,
     },
+    /// Something no real bicycle has, refused because `--strict` asked.
+    #[error("{0} (--strict refuses what no real bicycle has)")]
+    Implausible(SceneWarning),
 }
 
 /// A scene with where it came from (for relative paths and messages).
@@ -532,22 +532,32 @@ impl LoadedScene {
     }
 
     /// Load a scene from a path, or an embedded scene by name when no such file exists.
+    /// What no real bicycle has is a warning ([`LoadedScene::check_plausible`]).
     pub fn load(spec: &str) -> Result<Self, SceneError> {
+        Self::load_with(spec, Plausibility::Warn)
+    }
+
+    /// [`LoadedScene::load`], with what no real bicycle has handled as `policy` says.
+    pub fn load_with(spec: &str, policy: Plausibility) -> Result<Self, SceneError> {
         let path = Path::new(spec);
         if !path.exists() {
-            if let Some(s) = Self::embedded(spec.trim_end_matches(".toml")) {
-                return s;
+            let name = spec.trim_end_matches(".toml");
+            if let Some((n, text)) = EMBEDDED.iter().find(|(n, _)| *n == name) {
+                return parse_with(
+                    text,
+                    &format!("<embedded:{n}.toml>"),
+                    Path::new("."),
+                    policy,
+                );
             }
         }
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-            path: spec.to_string(),
-            source,
-        })?;
+        // At most input::MAX_INPUT_BYTES, from a regular file: `/dev/zero` is refused.
+        let text = input::read_to_string(path).map_err(SceneError::Io)?;
         let base = path
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from("."));
-        parse(&text, spec, &base)
+        parse_with(&text, spec, &base, policy)
     }
 
     /// The bicycle the scene describes (preset or file, overrides applied, validated).
@@ -565,13 +575,282 @@ impl LoadedScene {
     }
 
     /// An invalid-value error for `key`, located in this scene's text.
-    pub fn invalid(&self, key: &str, value: impl ToString, allowed: impl ToString) -> SceneError {
+    pub fn invalid(&self, key: &str, value: impl Shown, allowed: impl ToString) -> SceneError {
         invalid(&self.text, &self.origin, key, value, allowed)
+    }
+
+    /// Where the bicycle parameter `key` (`c`, `mB`, ...) comes from in this scene: its
+    /// override (`bicycle.overrides.c`), else the preset or file line (`bicycle.preset (c)`),
+    /// as (line, key for messages); line 0 when none is written.
+    pub fn bicycle_key(&self, key: &str) -> (usize, String) {
+        let text = &self.text;
+        let over = format!("bicycle.overrides.{key}");
+        if self.scene.bicycle.overrides.contains_key(key) {
+            if let Some(line) = locate_key(text, &over) {
+                return (line, over);
+            }
+        }
+        for source in ["bicycle.preset", "bicycle.file"] {
+            if let Some(line) = locate_key(text, source) {
+                return (line, format!("{source} ({key})"));
+            }
+        }
+        (0, format!("bicycle ({key})"))
+    }
+
+    /// What in this scene no real bicycle has (see [`crate::bicycle::plausible`]): each
+    /// implausible parameter of the bicycle and the engine's friction, located in the file.
+    /// The models run them as given. Errors: those of [`LoadedScene::bicycle`].
+    pub fn implausible(&self) -> Result<Vec<SceneWarning>, SceneError> {
+        let bicycle = self.bicycle()?;
+        let mut out: Vec<SceneWarning> = bicycle
+            .implausible()
+            .into_iter()
+            .map(|i| {
+                let (line, key) = self.bicycle_key(i.key);
+                SceneWarning {
+                    path: self.origin.clone(),
+                    line,
+                    key,
+                    text: i.to_string(),
+                }
+            })
+            .collect();
+        let mu = self.scene.engine.friction;
+        if let Err(expected) = crate::bicycle::plausible::check_friction(mu) {
+            out.push(SceneWarning {
+                path: self.origin.clone(),
+                line: locate_key(&self.text, "engine.friction").unwrap_or(0),
+                key: "engine.friction".into(),
+                text: format!(
+                    "{} (tyre-ground friction) is outside what real tyres have: expected {expected}",
+                    fmt_num(mu)
+                ),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Handle what no real bicycle has ([`LoadedScene::implausible`]) as `policy` says: warn
+    /// about each, once per process on stderr; refuse the first (the error says why); or
+    /// nothing.
+    pub fn check_plausible(&self, policy: Plausibility) -> Result<(), SceneError> {
+        if policy == Plausibility::Quiet {
+            return Ok(());
+        }
+        let found = self.implausible()?;
+        if policy == Plausibility::Refuse {
+            if let Some(w) = found.into_iter().next() {
+                return Err(SceneError::Implausible(w));
+            }
+            return Ok(());
+        }
+        for w in &found {
+            crate::bicycle::print_once(
+                "warning",
+                &format!("{w}; the models run it as given (--strict refuses it)"),
+            );
+        }
+        Ok(())
+    }
+
+    /// Refuse, located in this scene, a bicycle the engine cannot simulate (a zero mass, a
+    /// zero radius, an inertia no rigid body has), before any model runs.
+    pub fn check_engine(&self, bicycle: &Bicycle) -> Result<(), SceneError> {
+        let (field, value, why) = match crate::engine::check_bicycle(bicycle) {
+            Ok(()) => return Ok(()),
+            Err(crate::engine::EngineError::Unsupported { field, value, why }) => {
+                (field, value, why)
+            }
+            Err(crate::engine::EngineError::Parameters(
+                crate::bicycle::ParameterError::Invalid {
+                    field,
+                    value,
+                    allowed,
+                    ..
+                },
+            )) => (field, value, allowed),
+            Err(other) => (String::from("bicycle"), f64::NAN, other.to_string()),
+        };
+        let param = field
+            .split_whitespace()
+            .next()
+            .unwrap_or(&field)
+            .to_string();
+        let (line, key) = self.bicycle_key(&param);
+        Err(SceneError::Invalid {
+            path: self.origin.clone(),
+            line,
+            key: if field == param {
+                key
+            } else {
+                format!("{key}: {field}")
+            },
+            value: fmt_num(value),
+            allowed: format!(
+                "the engine cannot simulate it: {why} (--analytic-only runs the analytic models alone)"
+            ),
+        })
     }
 }
 
-/// Parse and validate scene text. `origin` names the file in messages.
+/// What to do with what no real bicycle has ([`LoadedScene::implausible`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Plausibility {
+    /// A warning on stderr, once per process (the default).
+    #[default]
+    Warn,
+    /// An error ([`SceneError::Implausible`]): `--strict`.
+    Refuse,
+    /// Neither: the caller reports it (a sweep, once for all its cases).
+    Quiet,
+}
+
+/// Something in a scene that no real bicycle has, located in its file (a warning, or an
+/// error with `--strict`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneWarning {
+    /// File path.
+    pub path: String,
+    /// 1-based line (0 when the value is not written in the file: a preset's own).
+    pub line: usize,
+    /// Dotted key (`bicycle.overrides.c`, `bicycle.preset (c)`, `engine.friction`).
+    pub key: String,
+    /// The value and the range expected.
+    pub text: String,
+}
+
+impl std::fmt::Display for SceneWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}:{}: key '{}': {}",
+            self.path, self.line, self.key, self.text
+        )
+    }
+}
+
+/// A value as a scene message shows it: a number short ([`fmt_num`]: `1e300`, not 300
+/// digits), text as written.
+pub trait Shown {
+    /// The value's text in a message.
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        fmt_num(*self)
+    }
+}
+
+impl Shown for usize {
+    fn shown(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl Shown for str {
+    fn shown(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl Shown for String {
+    fn shown(&self) -> String {
+        self.clone()
+    }
+}
+
+impl<T: Shown + ?Sized> Shown for &T {
+    fn shown(&self) -> String {
+        (**self).shown()
+    }
+}
+
+/// The most steps a run may take (every engine state is kept: a few hundred bytes a step).
+pub const MAX_STEPS: f64 = 2.0e7;
+
+/// Which of a run's step and duration a timing rule blames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Timing {
+    /// The step, dt.
+    Dt,
+    /// The duration.
+    Duration,
+}
+
+/// The rules for a run's step `dt` and `duration` (s), the same for scene files and the
+/// command line: 0 < dt <= 0.02 s, a duration from two steps to 3600 s, at most
+/// [`MAX_STEPS`] steps. On failure: which one to blame, and what is allowed. `changed` names
+/// the one the user changed, blamed when each is fine alone but not with the other; with
+/// `None` (both from one file) a step too short for the duration is the step's fault, a
+/// duration under two steps the duration's.
+pub fn check_timing(
+    dt: f64,
+    duration: f64,
+    changed: Option<Timing>,
+) -> Result<(), (Timing, String)> {
+    if !(dt.is_finite() && dt > 0.0 && dt <= 0.02) {
+        return Err((Timing::Dt, "a step 0 < dt <= 0.02 s".into()));
+    }
+    let from_two_steps = || {
+        format!(
+            "a duration from two steps (2 dt = {} s) to 3600 s",
+            fmt_num(2.0 * dt)
+        )
+    };
+    if !(duration.is_finite() && duration > 0.0 && duration <= 3600.0) {
+        return Err((Timing::Duration, from_two_steps()));
+    }
+    if duration / dt > MAX_STEPS {
+        return Err(match changed.unwrap_or(Timing::Dt) {
+            Timing::Dt => (
+                Timing::Dt,
+                format!(
+                    "at most {MAX_STEPS:e} steps over the duration of {} s: a step dt >= {} s",
+                    fmt_num(duration),
+                    fmt_num(duration / MAX_STEPS)
+                ),
+            ),
+            Timing::Duration => (
+                Timing::Duration,
+                format!(
+                    "at most {MAX_STEPS:e} steps of dt = {} s: a duration up to {} s",
+                    fmt_num(dt),
+                    fmt_num(dt * MAX_STEPS)
+                ),
+            ),
+        });
+    }
+    if duration < 2.0 * dt {
+        return Err(match changed.unwrap_or(Timing::Duration) {
+            Timing::Dt => (
+                Timing::Dt,
+                format!(
+                    "at least two steps in the duration of {} s: a step dt <= {} s",
+                    fmt_num(duration),
+                    fmt_num(duration / 2.0)
+                ),
+            ),
+            Timing::Duration => (Timing::Duration, from_two_steps()),
+        });
+    }
+    Ok(())
+}
+
+/// Parse and validate scene text. `origin` names the file in messages. What no real bicycle
+/// has is a warning ([`LoadedScene::check_plausible`]).
 pub fn parse(text: &str, origin: &str, base_dir: &Path) -> Result<LoadedScene, SceneError> {
+    parse_with(text, origin, base_dir, Plausibility::Warn)
+}
+
+/// [`parse`], with what no real bicycle has handled as `policy` says.
+pub fn parse_with(
+    text: &str,
+    origin: &str,
+    base_dir: &Path,
+    policy: Plausibility,
+) -> Result<LoadedScene, SceneError> {
     let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
         path: origin.to_string(),
         message: e.to_string(),
@@ -583,6 +862,7 @@ pub fn parse(text: &str, origin: &str, base_dir: &Path) -> Result<LoadedScene, S
         base_dir: base_dir.to_path_buf(),
     };
     validate(&loaded)?;
+    loaded.check_plausible(policy)?;
     Ok(loaded)
 }
 
@@ -590,14 +870,14 @@ fn invalid(
     text: &str,
     origin: &str,
     key: &str,
-    value: impl ToString,
+    value: impl Shown,
     allowed: impl ToString,
 ) -> SceneError {
     SceneError::Invalid {
         path: origin.to_string(),
         line: locate_key(text, key).unwrap_or(0),
         key: key.to_string(),
-        value: value.to_string(),
+        value: value.shown(),
         allowed: allowed.to_string(),
     }
 }
@@ -714,7 +994,7 @@ fn resolve_bicycle(
                 path: origin.to_string(),
                 line,
                 key: format!("bicycle ({field})"),
-                value: value.to_string(),
+                value: fmt_num(*value),
                 allowed: e.to_string(),
             }
         }
@@ -826,16 +1106,10 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
             "a non-empty name of letters, digits, '_' or '-' (it names output files)",
         ));
     }
-    positive("duration", sc.duration, "a duration > 0 s")?;
-    if sc.duration > 3600.0 {
-        return Err(s.invalid("duration", sc.duration, "at most 3600 s"));
-    }
-    if !(sc.dt.is_finite() && sc.dt > 0.0 && sc.dt <= 0.02) {
-        return Err(s.invalid("dt", sc.dt, "a step 0 < dt <= 0.02 s"));
-    }
-    if sc.duration / sc.dt > 2.0e7 {
-        return Err(s.invalid("dt", sc.dt, "at most 2e7 steps (duration / dt)"));
-    }
+    check_timing(sc.dt, sc.duration, None).map_err(|(which, allowed)| match which {
+        Timing::Dt => s.invalid("dt", sc.dt, allowed),
+        Timing::Duration => s.invalid("duration", sc.duration, allowed),
+    })?;
     let init = &sc.initial;
     for (k, v) in [
         ("initial.speed", init.speed),
@@ -930,8 +1204,13 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
             "1 to 100 iterations",
         ));
     }
-    if !(e.friction.is_finite() && e.friction >= 0.0) {
-        return Err(s.invalid("engine.friction", e.friction, "a friction coefficient >= 0"));
+    // Without friction no wheel rolls and no steer turns the bicycle: no model runs it.
+    if !(e.friction.is_finite() && e.friction > 0.0) {
+        return Err(s.invalid(
+            "engine.friction",
+            e.friction,
+            "a friction coefficient > 0 (without friction the wheels cannot roll)",
+        ));
     }
     if !(e.tyre_crown_radius.is_finite() && e.tyre_crown_radius >= 0.0) {
         return Err(s.invalid(
@@ -966,13 +1245,6 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
         ("tolerances.yaw", t.yaw),
     ] {
         positive(k, v, "a tolerance > 0")?;
-    }
-    if sc.duration < 2.0 * sc.dt {
-        return Err(s.invalid(
-            "duration",
-            sc.duration,
-            format!("at least two steps (2 dt = {} s)", 2.0 * sc.dt),
-        ));
     }
     if sc
         .models

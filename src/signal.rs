@@ -14,13 +14,20 @@ pub struct CsvSignal {
 }
 
 impl CsvSignal {
-    /// Load and check a CSV signal file; errors name the file and the line.
+    /// Load and check a CSV signal file; errors name the file and the line. At most
+    /// [`crate::input::MAX_INPUT_BYTES`] are read, from a regular file or a pipe (a device
+    /// such as `/dev/zero` never ends: it is refused unread).
     pub fn load(path: &Path) -> Result<Self, String> {
+        let bytes = crate::input::read_bytes(path).map_err(|e| e.to_string())?;
+        Self::parse(&bytes, path)
+    }
+
+    /// Parse the bytes of a CSV signal file; `path` names it in messages.
+    pub fn parse(bytes: &[u8], path: &Path) -> Result<Self, String> {
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(true)
             .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+            .from_reader(bytes);
         let mut time = Vec::new();
         let mut value = Vec::new();
         for (i, rec) in rdr.records().enumerate() {

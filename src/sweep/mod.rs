@@ -296,10 +296,7 @@ impl Sweep {
                 return Sweep::parse(text, &format!("<embedded:{n}.toml>"), Path::new("."));
             }
         }
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Io {
-            path: spec.to_string(),
-            source,
-        })?;
+        let text = crate::input::read_to_string(path).map_err(SweepError::Io)?;
         let dir = path
             .parent()
             .map(Path::to_path_buf)
@@ -517,7 +514,74 @@ impl Sweep {
             message: e.to_string(),
         })?;
         let origin = format!("{} [{}]", self.base.origin, edits.join(", "));
-        scene::parse(&text, &origin, &self.base.base_dir)
+        // Quiet: a case's lines are those of generated text; check_plausible reports the
+        // cases once, at the sweep file's axis.
+        scene::parse_with(
+            &text,
+            &origin,
+            &self.base.base_dir,
+            scene::Plausibility::Quiet,
+        )
+    }
+
+    /// What no real bicycle has in the cases (the `set` edits and the axes' values; the base
+    /// scene's own values were warned about when it loaded): a warning per key on stderr,
+    /// located at the axis or `set` key of the sweep file, with how many cases have it; with
+    /// `strict`, the first such key (or one of the base scene's) is an error instead.
+    pub fn check_plausible(&self, strict: bool) -> Result<(), SweepError> {
+        if strict {
+            self.base.check_plausible(scene::Plausibility::Refuse)?;
+        }
+        // Key -> (number of cases, the first case's warning).
+        let mut found: BTreeMap<String, (usize, scene::SceneWarning)> = BTreeMap::new();
+        for index in 0..self.case_count() {
+            for w in self.case_scene(index)?.implausible()? {
+                found.entry(w.key.clone()).or_insert((0, w)).0 += 1;
+            }
+        }
+        for (key, (count, w)) in found {
+            let which = self
+                .settings
+                .axes
+                .iter()
+                .position(|a| key_matches(&a.key, &key))
+                .map(|i| {
+                    (
+                        format!("{}.key", ["axis1", "axis2"][i.min(1)]),
+                        format!("\"{key}\""),
+                    )
+                })
+                .or_else(|| {
+                    let set = self.settings.set.keys().find(|k| key_matches(k, &key))?;
+                    Some((format!("set.{set}"), self.settings.set[set].to_string()))
+                });
+            // Neither an axis nor `set`: the base scene's own value, warned about already.
+            let Some((at, value)) = which else { continue };
+            let text = format!(
+                "{count} of {} cases: {} (the first: {})",
+                self.case_count(),
+                w.text,
+                w.path
+            );
+            if strict {
+                return Err(SweepError::Invalid {
+                    path: self.origin.clone(),
+                    line: locate(&self.text, &at),
+                    key: at,
+                    value,
+                    allowed: format!("{text} (--strict refuses what no real bicycle has)"),
+                });
+            }
+            crate::bicycle::print_once(
+                "warning",
+                &format!(
+                    "{}:{}: key '{at}' = {value}: {text}; the models run them as given (--strict refuses them)",
+                    self.origin,
+                    locate(&self.text, &at)
+                ),
+            );
+        }
+        Ok(())
     }
 
     /// Check that the base scene with the `set` edits is valid (the error points at the
@@ -525,7 +589,8 @@ impl Sweep {
     /// that a bad range fails before anything runs (the error points at the axis).
     fn check_cases(&self) -> Result<(), SweepError> {
         let text = toml::to_string(&self.table).unwrap_or_default();
-        if let Err(e) = scene::parse(&text, &self.base.origin, &self.base.base_dir) {
+        let quiet = scene::Plausibility::Quiet;
+        if let Err(e) = scene::parse_with(&text, &self.base.origin, &self.base.base_dir, quiet) {
             let named = complaint_key(&e);
             let key = self
                 .settings
@@ -893,6 +958,10 @@ pub struct SweepArgs {
     /// Also write a Rerun recording of the maps and boundary curves.
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
+    /// Refuse cases with what no real bicycle has (a trail of 5 m, g = 1e-300, ...; the
+    /// README lists the ranges) instead of warning about them.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// `bikecheck merge`: combine the case files of shards into the sweep's outputs.
@@ -912,6 +981,7 @@ pub struct MergeArgs {
 /// Run `bikecheck sweep`; returns the exit code (0: every case of the shard finished).
 pub fn cmd_sweep(args: SweepArgs) -> anyhow::Result<i32> {
     let sweep = Sweep::load(&args.sweep)?;
+    sweep.check_plausible(args.strict)?;
     if let Some(p) = &args.rrd {
         crate::record::check_output_path(p)?;
     }
