@@ -88,7 +88,8 @@ mod tests {
     /// 0.1 + 2 x 0.1 rounds to 0.30000000000000004, past STOP = 0.3: it is STOP itself.
     #[test]
     fn a_speed_rounded_past_stop_is_stop() {
-        assert!(0.1 + 2.0 * 0.1 > 0.3);
+        // The premise, computed at run time (the grid point itself rounds past STOP).
+        assert!(std::hint::black_box(0.1) + 2.0 * 0.1 > 0.3);
         assert_eq!(
             parse_speed_range("0.1:0.3:0.1", 0.0, 10, "x").unwrap(),
             vec![0.1, 0.2, 0.3]
