@@ -461,7 +461,9 @@ impl Engine {
     ///
     /// Errors: [`EngineError::Unsupported`] for a bicycle without wheel radius, mass or
     /// inertia (e.g. the TMS preset); [`EngineError::Parameters`] for invalid parameters;
-    /// [`EngineError::InvalidSetting`] for settings out of range.
+    /// [`EngineError::InvalidSetting`] for settings out of range; [`EngineError::InitialState`]
+    /// for an initial state already beyond the engine's range (a wheel of radius 1e-300 m
+    /// spun by the speed, a roll rate of 1e6 rad/s), naming the quantity and the likely cause.
     pub fn new(
         b: &Bicycle,
         s: &EngineSettings,
