@@ -286,6 +286,18 @@ fn register_temp(p: &Path) {
     live.push(p.to_owned());
 }
 
+/// Call right after creating a registered temporary file: when a signal handler has already
+/// swept the registry (between the registration and the creation), remove it again and wait
+/// for the process to end, so it cannot outlive the exit.
+fn after_creating_temp(p: &Path) {
+    if STOPPING.load(Ordering::SeqCst) {
+        let _ = std::fs::remove_file(p);
+        loop {
+            std::thread::park();
+        }
+    }
+}
+
 fn deregister_temp(p: &Path) {
     let mut live = lock_live();
     if let Some(i) = live.iter().position(|x| x == p) {
@@ -526,7 +538,10 @@ impl PendingOutput {
                 .create_new(true)
                 .open(&temp);
             match f {
-                Ok(f) => (Dest::Temp(temp), Some(f)),
+                Ok(f) => {
+                    after_creating_temp(&temp);
+                    (Dest::Temp(temp), Some(f))
+                }
                 Err(e) => {
                     deregister_temp(&temp);
                     return Err(named_error(target, "creating a temporary file beside it", e));
@@ -685,6 +700,7 @@ impl PendingOutput {
             let temp = temp_path_for(&std::env::temp_dir().join(name), "");
             register_temp(&temp);
             let drawn = draw(&temp).map_err(WriteViaPathError::Draw);
+            after_creating_temp(&temp);
             let bytes = drawn.and_then(|()| {
                 std::fs::read(&temp)
                     .map_err(|e| WriteViaPathError::Io(named_error(path, "reading back", e)))
@@ -706,7 +722,9 @@ impl PendingOutput {
             written: 0,
             durable: true,
         };
-        draw(&temp).map_err(WriteViaPathError::Draw)?;
+        let drawn = draw(&temp);
+        after_creating_temp(&temp);
+        drawn.map_err(WriteViaPathError::Draw)?;
         let f = std::fs::OpenOptions::new()
             .append(true)
             .open(&temp)
