@@ -582,23 +582,7 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
             csv_bytes = Some((p.clone(), bytes));
         }
     }
-    if let Some(sink) = sink {
-        let trace = report::to_trace(&out);
-        let (summary, staged) = record::record_staged(&trace, &RecordSettings::new(sink.clone()))?;
-        if let Some(staged) = staged {
-            publication.add(staged);
-        }
-        match sink {
-            Sink::File(p) => wrote.push(format!(
-                "Rerun recording {} ({} bytes): open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.*` or `cargo install rerun-cli --version 0.36.*`)",
-                p.display(),
-                summary.file_bytes.unwrap_or(0),
-                p.display()
-            )),
-            Sink::Spawn => wrote.push("recording sent to a spawned Rerun viewer".into()),
-            Sink::Connect(a) => wrote.push(format!("recording streamed to {}", record::connect_url(&a))),
-        }
-    }
+    // The CSV and JSON go to their temporary files now, out of memory, before the recording.
     if let Some((p, bytes)) = csv_bytes {
         publication
             .add_bytes(&p, &bytes)
@@ -610,6 +594,23 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
             .add_bytes(&p, text.as_bytes())
             .with_context(|| format!("--json {}: cannot write", p.display()))?;
         wrote.push(format!("summary JSON    {}", p.display()));
+    }
+    if let Some(sink) = sink {
+        let trace = report::to_trace(&out);
+        let (summary, staged) = record::record_staged(&trace, &RecordSettings::new(sink.clone()))?;
+        if let Some(staged) = staged {
+            publication.add_first(staged);
+        }
+        match sink {
+            Sink::File(p) => wrote.push(format!(
+                "Rerun recording {} ({} bytes): open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.*` or `cargo install rerun-cli --version 0.36.*`)",
+                p.display(),
+                summary.file_bytes.unwrap_or(0),
+                p.display()
+            )),
+            Sink::Spawn => wrote.push("recording sent to a spawned Rerun viewer".into()),
+            Sink::Connect(a) => wrote.push(format!("recording streamed to {}", record::connect_url(&a))),
+        }
     }
     publication.commit().context("publishing the outputs")?;
     for w in wrote {

@@ -769,6 +769,11 @@ impl Publication {
         self.pending.push(output);
     }
 
+    /// Add a finished output to be published before all those added so far.
+    pub fn add_first(&mut self, output: PendingOutput) {
+        self.pending.insert(0, output);
+    }
+
     /// Add `bytes` as the output `path`.
     pub fn add_bytes(&mut self, path: &Path, bytes: &[u8]) -> io::Result<()> {
         let mut p = PendingOutput::create(path)?;
