@@ -34,6 +34,10 @@ pub fn source_colour(source: &str) -> [u8; 3] {
         "carvallo" => [255, 152, 150],
         "reference" | "meijaard" => [190, 110, 255],
         "residual" => [255, 215, 0],
+        // The wheels (the contact plots' sources): a teal and an amber, far apart (their
+        // hashed colours were two near-identical pinks).
+        "rear" => [0, 190, 180],
+        "front" => [255, 170, 60],
         other => hashed_colour(other),
     }
 }
@@ -66,6 +70,88 @@ fn hsv_to_rgb(h: f64, s: f64, v: f64) -> [u8; 3] {
     let m = v - c;
     let to8 = |f: f64| ((f + m).clamp(0.0, 1.0) * 255.0).round() as u8;
     [to8(r), to8(g), to8(b)]
+}
+
+/// Smallest [`colour_distance`] between two lines of one plot. The hashed colours of two
+/// names can be near twins (`eq18` and `eq19` differ by 3 in red, distance 5); Åström's blue
+/// and the steer command's slate blue, at 108, are about the closest pair that still tells
+/// apart on the viewer's dark theme.
+pub const MIN_COLOUR_DISTANCE: f64 = 90.0;
+
+/// How different two colours look: the "redmean" weighted RGB distance (a cheap stand-in for
+/// a perceptual one: green counts most, red and blue by how red the pair is). 0 for equal
+/// colours, about 765 for black against white.
+pub fn colour_distance(a: [u8; 3], b: [u8; 3]) -> f64 {
+    let [ar, ag, ab] = a.map(f64::from);
+    let [br, bg, bb] = b.map(f64::from);
+    let r = 0.5 * (ar + br);
+    let (dr, dg, db) = (ar - br, ag - bg, ab - bb);
+    ((2.0 + r / 256.0) * dr * dr + 4.0 * dg * dg + (2.0 + (255.0 - r) / 256.0) * db * db).sqrt()
+}
+
+/// Colours for the lines of one plot, from their sources' colours (`bases`, in drawing
+/// order), each at least [`MIN_COLOUR_DISTANCE`] from those before it: a line keeps its
+/// source's colour when it can, so a colour still names a model; otherwise (a second line of
+/// the same source, or two sources whose colours look alike) it gets a shade of it (darker for
+/// a light colour such as the engine's near-white, lighter otherwise), and only past three
+/// shades another hue.
+pub fn distinct_shades(bases: &[[u8; 3]]) -> Vec<[u8; 3]> {
+    let mut out: Vec<[u8; 3]> = Vec::with_capacity(bases.len());
+    for &base in bases {
+        // Golden-angle hue steps do not come back round; the search is bounded, so a plot of
+        // hundreds of one source's lines still ends (with the most distinct colour found).
+        let candidates = (0..64u32).map(|k| match k {
+            0..=3 => shade(base, k),
+            _ => rotate_hue(base, 137.5 * f64::from(k - 3)),
+        });
+        let nearest = |c: [u8; 3]| {
+            out.iter()
+                .map(|o| colour_distance(c, *o))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut best = (base, f64::NEG_INFINITY);
+        for c in candidates {
+            let d = nearest(c);
+            if d >= MIN_COLOUR_DISTANCE {
+                best = (c, d);
+                break;
+            }
+            if d > best.1 {
+                best = (c, d);
+            }
+        }
+        out.push(best.0);
+    }
+    out
+}
+
+/// The `k`-th shade of `rgb` (k = 0 is `rgb`): mixed `0.3 k` of the way towards black when
+/// `rgb` is light (Rec. 601 luma above 150), towards white otherwise.
+pub fn shade(rgb: [u8; 3], k: u32) -> [u8; 3] {
+    let luma = 0.299 * f64::from(rgb[0]) + 0.587 * f64::from(rgb[1]) + 0.114 * f64::from(rgb[2]);
+    let target = if luma > 150.0 { 0.0 } else { 255.0 };
+    let t = (0.3 * f64::from(k)).min(0.9);
+    rgb.map(|c| (f64::from(c) + (target - f64::from(c)) * t).round() as u8)
+}
+
+/// `rgb` with its hue turned by `degrees`, its saturation raised to 0.4 and its value to 0.5
+/// at least, so that a turned grey or a near-black shows a hue.
+fn rotate_hue(rgb: [u8; 3], degrees: f64) -> [u8; 3] {
+    let [r, g, b] = rgb.map(|c| f64::from(c) / 255.0);
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let d = max - min;
+    let h = if d <= 0.0 {
+        0.0
+    } else if max == r {
+        60.0 * ((g - b) / d).rem_euclid(6.0)
+    } else if max == g {
+        60.0 * ((b - r) / d + 2.0)
+    } else {
+        60.0 * ((r - g) / d + 4.0)
+    };
+    let s = if max > 0.0 { (d / max).max(0.4) } else { 0.4 };
+    hsv_to_rgb(h + degrees, s, max.max(0.5))
 }
 
 /// Adds an alpha channel.
@@ -346,5 +432,56 @@ mod tests {
         assert_ne!(source_colour("huang"), source_colour("astrom"));
         assert_eq!(source_colour("my-model"), source_colour("my-model"));
         assert_ne!(source_colour("my-model"), source_colour("other-model"));
+    }
+
+    #[test]
+    fn lines_of_one_plot_get_colours_far_apart() {
+        let engine = source_colour("engine");
+        let huang = source_colour("huang");
+        let astrom = source_colour("astrom");
+        // Colours far apart already stay as they are.
+        assert_eq!(
+            distinct_shades(&[engine, huang, astrom]),
+            vec![engine, huang, astrom]
+        );
+        // A second line of a source gets a shade of it: darker for the light engine, lighter
+        // for the darker blue.
+        let got = distinct_shades(&[engine, engine, astrom, astrom]);
+        assert_eq!(got[0], engine);
+        assert_eq!(got[1], shade(engine, 1));
+        assert!(got[1].iter().zip(engine).all(|(s, e)| *s < e), "{got:?}");
+        assert_eq!(got[3], shade(astrom, 1));
+        assert!(got[3].iter().zip(astrom).all(|(s, a)| *s >= a), "{got:?}");
+        // Near twins (the hashed `eq18` and `eq19`) are told apart too.
+        let got = distinct_shades(&[[242, 242, 85], [239, 242, 85]]);
+        assert!(
+            colour_distance(got[0], got[1]) >= MIN_COLOUR_DISTANCE,
+            "{got:?}"
+        );
+        // Many lines of one source: all pairwise apart while the shades and hues last, and a
+        // plot of a hundred still ends.
+        for base in [engine, huang, astrom, [0, 0, 0]] {
+            let got = distinct_shades(&[base; 6]);
+            for i in 0..6 {
+                for j in 0..i {
+                    let d = colour_distance(got[i], got[j]);
+                    assert!(
+                        d >= MIN_COLOUR_DISTANCE,
+                        "{base:?}: {got:?} ({i}, {j}: {d})"
+                    );
+                }
+            }
+        }
+        assert_eq!(distinct_shades(&[huang; 100]).len(), 100);
+    }
+
+    #[test]
+    fn colour_distance_is_zero_for_equal_colours_and_largest_for_black_on_white() {
+        assert_eq!(colour_distance([10, 20, 30], [10, 20, 30]), 0.0);
+        let bw = colour_distance([0, 0, 0], [255, 255, 255]);
+        assert!((bw - 765.0).abs() < 1.0, "{bw}");
+        assert!(
+            colour_distance([255, 0, 0], [0, 255, 0]) > colour_distance([255, 0, 0], [200, 0, 0])
+        );
     }
 }
