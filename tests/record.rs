@@ -315,3 +315,265 @@ fn connect_without_a_viewer_fails_fast_with_a_hint() {
         "{msg}"
     );
 }
+
+/// What a recording's time-series views show, read back from the file with rerun's own
+/// decoder: each view's legend corner, value-axis range and series, and each series' colour,
+/// legend name and samples.
+#[derive(Debug, Default)]
+struct PlotsInFile {
+    /// Views by id.
+    views: std::collections::BTreeMap<String, PlotViewInFile>,
+    /// Plot series by entity path.
+    series: std::collections::BTreeMap<String, SeriesInFile>,
+}
+
+#[derive(Debug, Default)]
+struct PlotViewInFile {
+    class: String,
+    origin: String,
+    queries: Vec<String>,
+    corner: Option<rerun::blueprint::components::Corner2D>,
+    range: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Default)]
+struct SeriesInFile {
+    colour: Option<[u8; 3]>,
+    name: String,
+    samples: Vec<(f64, f64)>,
+}
+
+impl PlotViewInFile {
+    /// Whether `entity` is in the view: its queries are entity paths, `+ path`, `- path` or
+    /// `path/**` subtrees, `$origin` standing for the view's origin.
+    fn contains(&self, entity: &str) -> bool {
+        let origin = format!("/{}", self.origin.trim_start_matches('/'));
+        let matches = |q: &str| match q.replace("$origin", &origin).strip_suffix("/**") {
+            Some(root) => entity == root || entity.starts_with(&format!("{root}/")),
+            None => entity == q,
+        };
+        let mut inside = false;
+        for q in &self.queries {
+            let q = q.trim();
+            if let Some(q) = q.strip_prefix('-') {
+                if matches(q.trim()) {
+                    return false;
+                }
+            } else if matches(q.trim_start_matches('+').trim()) {
+                inside = true;
+            }
+        }
+        inside
+    }
+}
+
+fn plots_in_file(path: &Path) -> PlotsInFile {
+    use rerun::blueprint::components::{Corner2D, QueryExpression, ViewClass, ViewOrigin};
+    use rerun::components::{Color, Name, Range1D, Scalar};
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::external::re_sdk_types::blueprint::archetypes::{
+        PlotLegend, ScalarAxis, ViewBlueprint, ViewContents,
+    };
+    use rerun::log::{Chunk, LogMsg};
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut out = PlotsInFile::default();
+    for msg in DecoderApp::decode_eager(file).unwrap() {
+        let LogMsg::ArrowMsg(store, arrow) = msg.unwrap() else {
+            continue;
+        };
+        let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+        let entity = chunk.entity_path().to_string();
+        if store.kind() == rerun::StoreKind::Blueprint {
+            // `/view/<id>` holds the view, `/view/<id>/<Archetype>` its properties.
+            let parts: Vec<&str> = entity.trim_start_matches('/').split('/').collect();
+            if parts.first() != Some(&"view") || parts.len() < 2 {
+                continue;
+            }
+            let view = out.views.entry(parts[1].to_owned()).or_default();
+            match parts.get(2).copied() {
+                None => {
+                    let d = ViewBlueprint::descriptor_class_identifier().component;
+                    for c in chunk.iter_component::<ViewClass>(d) {
+                        if let Some(c) = c.first() {
+                            view.class = c.as_str().to_owned();
+                        }
+                    }
+                    let d = ViewBlueprint::descriptor_space_origin().component;
+                    for o in chunk.iter_component::<ViewOrigin>(d) {
+                        if let Some(o) = o.first() {
+                            view.origin = o.0 .0.to_string();
+                        }
+                    }
+                }
+                Some("ViewContents") => {
+                    let d = ViewContents::descriptor_query().component;
+                    for q in chunk.iter_component::<QueryExpression>(d) {
+                        view.queries = q.iter().map(|q| q.as_str().to_owned()).collect();
+                    }
+                }
+                Some("PlotLegend") => {
+                    let d = PlotLegend::descriptor_corner().component;
+                    for c in chunk.iter_component::<Corner2D>(d) {
+                        view.corner = c.first().copied();
+                    }
+                }
+                Some("ScalarAxis") => {
+                    let d = ScalarAxis::descriptor_range().component;
+                    for r in chunk.iter_component::<Range1D>(d) {
+                        view.range = r.first().map(|r| [r.start(), r.end()]);
+                    }
+                }
+                _ => {}
+            }
+            continue;
+        }
+        if !entity.starts_with("/plot/") {
+            continue;
+        }
+        let series = out.series.entry(entity).or_default();
+        let colours =
+            chunk.iter_component::<Color>(rerun::SeriesLines::descriptor_colors().component);
+        for c in colours {
+            if let Some(c) = c.first() {
+                let [r, g, b, _] = c.to_array();
+                series.colour = Some([r, g, b]);
+            }
+        }
+        for n in chunk.iter_component::<Name>(rerun::SeriesLines::descriptor_names().component) {
+            if let Some(n) = n.first() {
+                series.name = n.as_str().to_owned();
+            }
+        }
+        if let Some(times) = chunk
+            .timelines()
+            .get(&rerun::TimelineName::from("sim_time"))
+        {
+            let d = rerun::Scalars::descriptor_scalars().component;
+            for (t, v) in times
+                .times_raw()
+                .iter()
+                .zip(chunk.iter_component::<Scalar>(d))
+            {
+                if let Some(v) = v.first() {
+                    series.samples.push((*t as f64 * 1e-9, v.0 .0));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The "redmean" colour distance (written out here rather than taken from the recorder, so
+/// that the check does not lean on the code it checks).
+fn redmean(a: [u8; 3], b: [u8; 3]) -> f64 {
+    let [ar, ag, ab] = a.map(f64::from);
+    let [br, bg, bb] = b.map(f64::from);
+    let r = 0.5 * (ar + br);
+    let (dr, dg, db) = (ar - br, ag - bg, ab - bb);
+    ((2.0 + r / 256.0) * dr * dr + 4.0 * dg * dg + (2.0 + (255.0 - r) / 256.0) * db * db).sqrt()
+}
+
+/// Every plot of the recording at `path` of `trace` can be read: each series is in exactly
+/// one time-series view, a view holds one unit only, its legend sits in a right-hand corner
+/// and leaves the later half of the plot's value range on its side free of data (what a
+/// legend covers there), and no two of its lines look alike.
+fn assert_plots_readable(path: &Path, trace: &bikecheck::trace::RunTrace) {
+    use rerun::blueprint::components::Corner2D;
+    let file = plots_in_file(path);
+    let views: Vec<(&String, &PlotViewInFile)> = file
+        .views
+        .iter()
+        .filter(|(_, v)| v.class == "TimeSeries")
+        .collect();
+    assert!(!views.is_empty(), "no time-series view in {path:?}");
+    for s in &trace.plots {
+        let entity = format!("/{}", s.path.trim_start_matches('/'));
+        let n = views.iter().filter(|(_, v)| v.contains(&entity)).count();
+        assert_eq!(n, 1, "{entity} is in {n} time-series views");
+    }
+    let t_end = trace.time.last().copied().unwrap_or(0.0);
+    let t_mid = 0.5 * (trace.time.first().copied().unwrap_or(0.0) + t_end);
+    for (id, v) in views {
+        let series: Vec<(&String, &SeriesInFile)> =
+            file.series.iter().filter(|(e, _)| v.contains(e)).collect();
+        let what = format!("view {id} {:?}", v.queries);
+        assert!(!series.is_empty(), "{what} shows nothing");
+        let units: std::collections::BTreeSet<&str> = series
+            .iter()
+            .map(|(_, s)| s.name.rsplit_once('[').map_or("", |(_, u)| u))
+            .collect();
+        assert_eq!(units.len(), 1, "{what} mixes units {units:?}");
+
+        let corner = v
+            .corner
+            .unwrap_or_else(|| panic!("{what} has no legend corner"));
+        assert!(
+            matches!(corner, Corner2D::RightTop | Corner2D::RightBottom),
+            "{what}: legend at {corner:?}, over the start where the series part"
+        );
+        let values = || {
+            series
+                .iter()
+                .flat_map(|(_, s)| s.samples.iter())
+                .filter(|(_, x)| x.is_finite())
+        };
+        let [lo, hi] = v.range.unwrap_or_else(|| {
+            values().fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], (_, x)| {
+                [a.min(*x), b.max(*x)]
+            })
+        });
+        let mid = 0.5 * (lo + hi);
+        let hidden: Vec<(f64, f64)> = values()
+            .filter(|(t, x)| {
+                *t >= t_mid
+                    && match corner {
+                        Corner2D::RightTop => *x > mid,
+                        _ => *x < mid,
+                    }
+            })
+            .copied()
+            .collect();
+        assert!(
+            hidden.is_empty() || !(hi > lo),
+            "{what}: legend at {corner:?} over {} samples, e.g. {:?} (axis {lo}..{hi})",
+            hidden.len(),
+            &hidden[..hidden.len().min(3)]
+        );
+
+        for (i, (a, sa)) in series.iter().enumerate() {
+            for (b, sb) in &series[i + 1..] {
+                let (ca, cb) = (sa.colour.unwrap(), sb.colour.unwrap());
+                assert!(
+                    redmean(ca, cb) >= 90.0,
+                    "{what}: {a} {ca:?} and {b} {cb:?} look alike (distance {:.0})",
+                    redmean(ca, cb)
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_default_runs_plots_have_free_legends_and_distinct_lines() {
+    // The default scene as `bikecheck run` records it: engine, five models, errors against
+    // the engine (each model's roll and yaw), the engine's own errors, contact forces and
+    // slips, Huang's residuals.
+    let scene = bikecheck::scene::LoadedScene::embedded("huang_balance")
+        .unwrap()
+        .unwrap();
+    let out = bikecheck::run::run(&scene, &bikecheck::run::RunOptions::default()).unwrap();
+    let trace = bikecheck::report::to_trace(&out);
+    assert!(
+        trace.plots.iter().any(|s| s.path == "plot/error/huang/yaw"),
+        "the default run has no yaw errors any more: pick a run that has"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.rrd");
+    record::record(&trace, &RecordSettings::file(&path)).unwrap();
+    assert_plots_readable(&path, &trace);
+
+    // The demo's plots too: two series of one source in a plot, a group of its own per path.
+    let trace = demo::circle_run(4.0, 0.02, &["huang", "astrom", "whipple"]);
+    record::record(&trace, &RecordSettings::file(&path)).unwrap();
+    assert_plots_readable(&path, &trace);
+}

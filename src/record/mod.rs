@@ -8,7 +8,8 @@
 //!   growing tracks `world/engine/track/{rear,front}/{past,recent}`, and one translucent ghost
 //!   per analytic model under `world/ghost/<model>/...`.
 //! - every [`PlotSeries`] at its own path (`plot/roll/engine`, ...), named and coloured by
-//!   source ([`shapes::source_colour`]).
+//!   source ([`shapes::source_colour`]), in a shade of it where its plot has that colour
+//!   already ([`blueprint::series_colours`]).
 //! - `log`: a `TextLog` of the scene, the settings, the events and the summary.
 //! - `doc/{scene,settings,summary}`: `TextDocument`s.
 //! - a blueprint ([`blueprint::layout`]): 3D view beside the roll, steer and error plots and
@@ -865,8 +866,9 @@ fn log_run(
         log_bike_shapes(rec, &base, &shapes, &style, Some(&wheels))?;
         notes.extend(log_bike_motion(rec, plan, &base, &poses, name, false)?);
     }
-    for series in &trace.plots {
-        log_series(rec, plan, trace, series)?;
+    let colours = blueprint::series_colours(trace);
+    for (series, colour) in trace.plots.iter().zip(colours) {
+        log_series(rec, plan, trace, series, colour)?;
     }
     log_text(rec, trace, plan)?;
     Ok(notes)
@@ -1368,12 +1370,14 @@ fn nice_spacing(extent: f64) -> f64 {
         .unwrap_or(10.0 * p)
 }
 
-/// One plot series: its style (static) and its values (one column over the samples).
+/// One plot series: its style (static, in `colour`) and its values (one column over the
+/// samples).
 fn log_series(
     rec: &RecordingStream,
     plan: &Plan,
     trace: &RunTrace,
     s: &PlotSeries,
+    colour: [u8; 3],
 ) -> Result<(), RecordError> {
     if s.values.len() != trace.time.len() {
         return Err(RecordError::LengthMismatch {
@@ -1387,11 +1391,7 @@ fn log_series(
         path.clone(),
         &SeriesLines::new()
             .with_names([series_name(s)])
-            .with_colors([Color::from_rgb(
-                source_colour(&s.source)[0],
-                source_colour(&s.source)[1],
-                source_colour(&s.source)[2],
-            )]),
+            .with_colors([Color::from_rgb(colour[0], colour[1], colour[2])]),
     )?;
     // NaN stays NaN: the viewer draws it as a gap, which is what "undefined" should look like.
     let values = plan.idx.iter().map(|&i| s.values[i]);
