@@ -217,6 +217,31 @@ fn engine_critical_speeds_match_the_benchmark_within_0_1_percent() {
 }
 
 #[test]
+fn a_piped_study_says_how_far_it_is() {
+    // stderr is a pipe here, as in a batch job or `2>log`: no bar, plain lines. 2 and 2.5 m/s
+    // bracket neither critical speed, so the study is its two grid runs.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
+        .args(["stability", "--speeds", "2:2.5:0.5"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("stability: ") && !l.contains("identifying"))
+        .collect();
+    assert!(
+        lines.len() == 3
+            && lines[0].starts_with("stability: 1 of 2 speeds identified, ")
+            && lines[1].starts_with("stability: 2 of 2 speeds identified, ")
+            && lines[2].starts_with("stability: done, 2 engine runs in "),
+        "{err}"
+    );
+    // No bar's control characters in a log.
+    assert!(!err.contains('\r') && !err.contains('\u{1b}'), "{err:?}");
+}
+
+#[test]
 fn the_study_recording_decodes_with_the_locus_series() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("stability.rrd");

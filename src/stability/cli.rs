@@ -1,5 +1,6 @@
-//! The `stability` command: argument parsing (clap), the study's orchestration with a
-//! progress bar, and its outputs (table or JSON, root-locus PNG).
+//! The `stability` command: argument parsing (clap), the study's orchestration with its
+//! progress (a bar on a terminal, plain lines otherwise), and its outputs (table or JSON,
+//! root-locus PNG).
 
 use super::report::{DtQuantity, SpeedRow, StudyReport};
 use super::richardson;
@@ -90,21 +91,130 @@ pub fn resolve_bicycle(spec: &str) -> Result<Bicycle> {
     crate::scene::resolve_bicycle_spec(spec)
 }
 
-/// A progress bar over engine runs, on a terminal only.
-fn progress(len: u64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !std::io::stderr().is_terminal() {
-        return None;
+/// Progress of the study's engine runs on stderr: a bar on a terminal; otherwise (a pipe, a
+/// log file, a batch job) a plain line at every tenth of the expected runs and at least every
+/// [`PLAIN_PROGRESS_PERIOD`], so that a study of a minute or more does not look hung.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    plain: Option<std::sync::Mutex<PlainProgress>>,
+}
+
+/// Longest wait between two plain progress lines.
+const PLAIN_PROGRESS_PERIOD: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// The plain lines' state.
+struct PlainProgress {
+    /// Speeds of the grid: its runs come first, then the root finding's (and the dt study's).
+    speeds: usize,
+    /// Engine runs expected in all (the root finding's count is an estimate).
+    expected: usize,
+    /// What the runs after the grid's are for.
+    after_grid: &'static str,
+    /// Engine runs done.
+    done: usize,
+    /// Runs done at the last line, and when it was printed.
+    last: (usize, Instant),
+    start: Instant,
+}
+
+impl PlainProgress {
+    /// The line for the state after a run, if one is due.
+    fn line(&mut self, now: Instant) -> Option<String> {
+        self.done += 1;
+        let step = (self.expected / 10).max(1);
+        let due = self.done >= self.last.0 + step
+            || now.duration_since(self.last.1) >= PLAIN_PROGRESS_PERIOD
+            || self.done == self.speeds;
+        if !due {
+            return None;
+        }
+        self.last = (self.done, now);
+        let t = now.duration_since(self.start).as_secs_f64();
+        Some(if self.done <= self.speeds {
+            format!(
+                "stability: {} of {} speeds identified, {t:.0} s",
+                self.done, self.speeds
+            )
+        } else {
+            format!(
+                "stability: {} speeds identified, {} more engine runs {} (about {} expected), \
+                 {t:.0} s",
+                self.speeds,
+                self.done - self.speeds,
+                self.after_grid,
+                self.expected
+                    .saturating_sub(self.speeds)
+                    .max(self.done - self.speeds)
+            )
+        })
     }
-    let b = indicatif::ProgressBar::new(len);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "stability [{bar:40}] {pos}/{len} engine runs {elapsed} eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    Some(b)
+}
+
+impl Progress {
+    /// Progress over `speeds` grid runs and about `expected` runs in all, those after the
+    /// grid's `after_grid` ("for the critical speeds").
+    fn new(speeds: usize, expected: usize, after_grid: &'static str) -> Progress {
+        use std::io::IsTerminal;
+        if std::io::stderr().is_terminal() {
+            let b = indicatif::ProgressBar::new(expected as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "stability [{bar:40}] {pos}/{len} engine runs {elapsed} eta {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            return Progress {
+                bar: Some(b),
+                plain: None,
+            };
+        }
+        let now = Instant::now();
+        Progress {
+            bar: None,
+            plain: Some(std::sync::Mutex::new(PlainProgress {
+                speeds,
+                expected,
+                after_grid,
+                done: 0,
+                last: (0, now),
+                start: now,
+            })),
+        }
+    }
+
+    /// One engine run done (called from the study's threads).
+    fn inc(&self) {
+        if let Some(b) = &self.bar {
+            if b.position() + 1 > b.length().unwrap_or(0) {
+                b.inc_length(1);
+            }
+            b.inc(1);
+        }
+        if let Some(p) = &self.plain {
+            let line = p.lock().map_or(None, |mut p| p.line(Instant::now()));
+            if let Some(line) = line {
+                eprintln!("{line}");
+            }
+        }
+    }
+
+    /// The study is over: the bar is cleared (the table follows); a plain log gets the total
+    /// when the study `succeeded` (an error says enough by itself).
+    fn finish(&self, succeeded: bool) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+        if let Some(p) = self.plain.as_ref().filter(|_| succeeded) {
+            if let Ok(p) = p.lock() {
+                eprintln!(
+                    "stability: done, {} engine runs in {:.0} s",
+                    p.done,
+                    p.start.elapsed().as_secs_f64()
+                );
+            }
+        }
+    }
 }
 
 /// The whole study for `args`; `on_eval` is called after each engine run.
@@ -399,22 +509,16 @@ pub fn run_command(args: StabilityArgs) -> Result<()> {
     if let Some(p) = &args.rrd {
         crate::record::check_output_path(p)?;
     }
-    let estimate = parse_speeds(&args.speeds).map_or(0, |s| s.len()) as u64
-        + 2 * 8
-        + if args.dt_study { 40 } else { 0 };
-    let bar = progress(estimate);
-    let on_eval = || {
-        if let Some(b) = &bar {
-            if b.position() + 1 > b.length().unwrap_or(0) {
-                b.inc_length(1);
-            }
-            b.inc(1);
-        }
+    let speeds = parse_speeds(&args.speeds).map_or(0, |s| s.len());
+    let estimate = speeds + 2 * 8 + if args.dt_study { 40 } else { 0 };
+    let after_grid = if args.dt_study {
+        "for the critical speeds and the dt study"
+    } else {
+        "for the critical speeds"
     };
-    let rep = study(&args, &on_eval);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    let progress = Progress::new(speeds, estimate, after_grid);
+    let rep = study(&args, &|| progress.inc());
+    progress.finish(rep.is_ok());
     let rep = rep?;
     if args.json {
         crate::outln!("{}", serde_json::to_string_pretty(&rep.to_json())?);
@@ -452,6 +556,36 @@ pub fn run_command(args: StabilityArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plain_progress_prints_every_tenth_and_after_a_quiet_while() {
+        let start = Instant::now();
+        let mut p = PlainProgress {
+            speeds: 25,
+            expected: 41,
+            after_grid: "for the critical speeds",
+            done: 0,
+            last: (0, start),
+            start,
+        };
+        // Runs that come fast: a line every 4 runs (a tenth of 41), and at the grid's end.
+        let lines: Vec<(usize, String)> = (1..=33)
+            .filter_map(|k| p.line(start).map(|l| (k, l)))
+            .collect();
+        let at: Vec<usize> = lines.iter().map(|(k, _)| *k).collect();
+        assert_eq!(at, [4, 8, 12, 16, 20, 24, 25, 29, 33]);
+        assert!(lines[0].1.starts_with("stability: 4 of 25 speeds identified, 0 s"));
+        assert_eq!(
+            lines[8].1,
+            "stability: 25 speeds identified, 8 more engine runs for the critical speeds \
+             (about 16 expected), 0 s"
+        );
+        // A slow run after 10 s of silence gets a line of its own.
+        let later = start + PLAIN_PROGRESS_PERIOD + std::time::Duration::from_secs(1);
+        let line = p.line(later).expect("a line after a quiet while");
+        assert!(line.ends_with(", 11 s"), "{line}");
+        assert_eq!(p.line(later), None);
+    }
 
     #[test]
     fn speeds_parse_and_errors_name_the_argument() {
