@@ -577,3 +577,70 @@ fn the_default_runs_plots_have_free_legends_and_distinct_lines() {
     record::record(&trace, &RecordSettings::file(&path)).unwrap();
     assert_plots_readable(&path, &trace);
 }
+
+/// The state of each side panel a recording's blueprint sets (`blueprint_panel`,
+/// `selection_panel`, `time_panel`), read back from the file.
+fn panel_states(
+    path: &Path,
+) -> std::collections::BTreeMap<String, rerun::blueprint::components::PanelState> {
+    use rerun::blueprint::components::PanelState;
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::external::re_sdk_types::blueprint::archetypes::{
+        PanelBlueprint, TimePanelBlueprint,
+    };
+    use rerun::log::{Chunk, LogMsg};
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut out = std::collections::BTreeMap::new();
+    for msg in DecoderApp::decode_eager(file).unwrap() {
+        let LogMsg::ArrowMsg(store, arrow) = msg.unwrap() else {
+            continue;
+        };
+        if store.kind() != rerun::StoreKind::Blueprint {
+            continue;
+        }
+        let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+        let entity = chunk.entity_path().to_string();
+        for d in [
+            PanelBlueprint::descriptor_state(),
+            TimePanelBlueprint::descriptor_state(),
+        ] {
+            for s in chunk.iter_component::<PanelState>(d.component) {
+                if let Some(s) = s.first() {
+                    out.insert(entity.trim_start_matches('/').to_owned(), *s);
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_still_recording_opens_on_its_views_alone() {
+    // A sweep's or a stability study's recording (`send_layout`): nothing in it is on a
+    // timeline, so the time panel would show an empty `log_time`, and the side panels took a
+    // third of the window beside the maps.
+    use rerun::blueprint::components::PanelState;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("still.rrd");
+    record::record_file_with(&path, "still", |rec| {
+        rec.log_static("doc", &rerun::TextDocument::new("a map"))?;
+        record::send_layout(rec, rerun::blueprint::TextDocumentView::new("Doc"))
+    })
+    .unwrap();
+    let states = panel_states(&path);
+    assert_eq!(
+        states.get("blueprint_panel"),
+        Some(&PanelState::Collapsed),
+        "{states:?}"
+    );
+    assert_eq!(
+        states.get("selection_panel"),
+        Some(&PanelState::Collapsed),
+        "{states:?}"
+    );
+    assert_eq!(
+        states.get("time_panel"),
+        Some(&PanelState::Hidden),
+        "{states:?}"
+    );
+}

@@ -377,13 +377,7 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> Layout {
         Playback::Play => PlayState::Playing,
         Playback::Follow => PlayState::Following,
     };
-    let blueprint = Blueprint::new(root)
-        .with_auto_layout(false)
-        .with_auto_views(false)
-        // The views above are the point of the layout; the side panels would take a third of a
-        // laptop screen. Both stay one click away.
-        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+    let blueprint = side_panels_collapsed(Blueprint::new(root).with_auto_layout(false))
         .with_time_panel(
             TimePanel::new()
                 // Collapsed = the play bar and time slider only: the streams tree would take a
@@ -398,6 +392,25 @@ pub fn layout(trace: &RunTrace, playback: Playback) -> Layout {
         view3d: view3d_path,
         legends,
     }
+}
+
+/// `blueprint` without automatic views, and with the blueprint and selection panels
+/// collapsed: the views are the point of a layout, and the side panels would take a third of
+/// a laptop screen. Both stay one click away.
+fn side_panels_collapsed(blueprint: Blueprint) -> Blueprint {
+    blueprint
+        .with_auto_views(false)
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+}
+
+/// The layout `root` of a recording with nothing on a timeline (a sweep's maps, a stability
+/// study): the side panels collapsed as in a run's layout, and the time panel hidden, as
+/// nothing in such a recording moves (it would show an empty `log_time` over a quarter of the
+/// window).
+pub fn still_layout(root: impl Into<ContainerLike>) -> Blueprint {
+    side_panels_collapsed(Blueprint::new(root))
+        .with_time_panel(TimePanel::new().with_state(PanelState::Hidden))
 }
 
 /// Sends the layout of `trace` through `rec`, activated at once, with the 3D view's camera set

@@ -541,15 +541,14 @@ pub fn record_file_with(
     pending.commit()
 }
 
-/// Send `root` as the recording's active and default layout (no automatic views): used by
-/// the recordings that are not a run's (sweeps, stability studies).
+/// Send `root` as the recording's active and default layout ([`blueprint::still_layout`]):
+/// used by the recordings that are not a run's (sweeps, stability studies).
 pub fn send_layout(
     rec: &RecordingStream,
     root: impl Into<rerun::blueprint::ContainerLike>,
 ) -> Result<(), RecordError> {
-    use rerun::blueprint::{Blueprint, BlueprintActivation};
-    Blueprint::new(root)
-        .with_auto_views(false)
+    use rerun::blueprint::BlueprintActivation;
+    blueprint::still_layout(root)
         .send(
             rec,
             BlueprintActivation {
