@@ -255,6 +255,31 @@ fn engine_critical_speeds_converge_to_the_benchmark_at_first_order() {
     }
 }
 
+#[test]
+fn a_piped_study_says_how_far_it_is() {
+    // stderr is a pipe here, as in a batch job or `2>log`: no bar, plain lines. 2 and 2.5 m/s
+    // bracket neither critical speed, so the study is its two grid runs.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
+        .args(["stability", "--speeds", "2:2.5:0.5"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("stability: ") && !l.contains("identifying"))
+        .collect();
+    assert!(
+        lines.len() == 3
+            && lines[0].starts_with("stability: 1 of 2 speeds identified, ")
+            && lines[1].starts_with("stability: 2 of 2 speeds identified, ")
+            && lines[2].starts_with("stability: done, 2 engine runs in "),
+        "{err}"
+    );
+    // No bar's control characters in a log.
+    assert!(!err.contains('\r') && !err.contains('\u{1b}'), "{err:?}");
+}
+
 /// `bikecheck stability` at its default step, on a grid of 6 speeds instead of the default
 /// 25 (18 s instead of 27 s on 2 cores): the critical speeds are the same, the root finding
 /// refining each to 1e-5 m/s from whichever grid pair brackets it, and 5 m/s is on both
