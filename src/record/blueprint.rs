@@ -172,14 +172,21 @@ pub struct LegendPlacement {
     /// The legend's corner.
     pub corner: Corner2D,
     /// The value-axis range to show instead of the viewer's fit to the data, when the legend
-    /// has no free corner: the data's range with as much again added on the legend's side,
-    /// so the data keeps to one half of the plot and the legend has the other.
+    /// has no free corner: the data's range with [`LEGEND_ROOM`] times as much added on the
+    /// legend's side, so the data keeps to the other 29 % of the plot.
     pub value_range: Option<[f64; 2]>,
 }
 
 /// Margin of [`LegendPlacement::value_range`] beyond the data, as a fraction of its range
 /// (the viewer's own fit leaves about as much).
 const RANGE_MARGIN: f64 = 0.05;
+
+/// Room made for a legend that has no free corner, as a multiple of the data's range: 2.3,
+/// so the data takes the lower (or upper) 29 % of the plot's height. A legend of six or seven
+/// entries in the right-hand column of a 1280 x 800 window covers about 70 % of its plot
+/// (seen in the viewer: with 1.0 and with 1.5 the default scene's weaving roll ran under the
+/// legend).
+pub const LEGEND_ROOM: f64 = 2.3;
 
 /// Where to put the legend of a plot of `series` over `time` so that it hides no data.
 ///
@@ -230,7 +237,7 @@ pub fn legend_placement(time: &[f64], series: &[&[f64]]) -> LegendPlacement {
         (t, b) if b < t => LegendPlacement {
             corner: Corner2D::RightBottom,
             value_range: Some([
-                lo - (1.0 + 2.0 * RANGE_MARGIN) * span,
+                lo - (LEGEND_ROOM + 2.0 * RANGE_MARGIN) * span,
                 hi + RANGE_MARGIN * span,
             ]),
         },
@@ -238,7 +245,7 @@ pub fn legend_placement(time: &[f64], series: &[&[f64]]) -> LegendPlacement {
             corner: Corner2D::RightTop,
             value_range: Some([
                 lo - RANGE_MARGIN * span,
-                hi + (1.0 + 2.0 * RANGE_MARGIN) * span,
+                hi + (LEGEND_ROOM + 2.0 * RANGE_MARGIN) * span,
             ]),
         },
     }
@@ -607,7 +614,7 @@ mod tests {
         let p = legend_placement(&time, &[&decay(-1.0, 0.0)]);
         assert_eq!((p.corner, p.value_range), (Corner2D::RightBottom, None));
         // Two steady lines, the rear and front wheel loads: each right-hand quarter holds one,
-        // so the axis gets room above the data for the legend: the data's own span again.
+        // so the axis gets room above the data for the legend: LEGEND_ROOM times its span.
         let p = legend_placement(&time, &[&vec![600.0; 101], &vec![250.0; 101]]);
         assert_eq!(p.corner, Corner2D::RightTop);
         let [lo, hi] = p.value_range.expect("room for the legend");
@@ -616,6 +623,9 @@ mod tests {
             0.5 * (lo + hi) > 600.0,
             "the data reaches the legend's half"
         );
+        // The data keeps to the lower 29 % (plus the margins), leaving the legend 70 %.
+        let share = (600.0 - lo) / (hi - lo);
+        assert!((0.27..0.31).contains(&share), "the data takes {share} of the height");
         // Three lines up, one down: the legend goes down, with the room below.
         let p = legend_placement(
             &time,
