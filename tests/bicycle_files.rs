@@ -266,8 +266,8 @@ fn redundant_keys_are_checked_and_listed_as_ignored() {
 
 #[test]
 fn a_split_front_frame_is_ignored_and_the_benchmark_values_are_used() {
-    let extra = "mG = 2.1+/-0.01\nxG = 0.95+/-0.01\nzG = -0.75\nIGxx = 0.05\nIGxz = -0.01\nIGyy = 0.06\nIGzz = 0.02\n\
-                 mS = 1.9\nxS = 0.85\nzS = -0.65\nISxx = 0.01\nISxz = 0.002\nISyy = 0.011\nISzz = 0.003\nv = 5.0\n";
+    let extra = "mG = 2.0+/-0.01\nxG = 0.95+/-0.01\nzG = -0.75\nIGxx = 0.05\nIGxz = -0.01\nIGyy = 0.06\nIGzz = 0.02\n\
+                 mS = 2.0\nxS = 0.85\nzS = -0.65\nISxx = 0.01\nISxz = 0.002\nISyy = 0.011\nISzz = 0.003\nv = 5.0\n";
     let f = params_file::parse(&benchmark_file(&[], extra), "SplitBenchmark.txt").unwrap();
     same_parameters(&f.bicycle, &presets::benchmark());
     let keys: Vec<&str> = f.ignored.iter().map(|k| k.key.as_str()).collect();
@@ -279,6 +279,17 @@ fn a_split_front_frame_is_ignored_and_the_benchmark_values_are_used() {
         ]
     );
     assert!(f.ignored[0].reason.contains("split front frame"));
+    // G + S = H is checked: these add to the benchmark's 4 kg at its (0.9, -0.7) m; with the
+    // handlebar moved 10 cm forward the combined centre is 5 cm off, beyond the uncertainties.
+    assert!(f.ignored[0].reason.contains("checked: G + S = H"), "{}", f.ignored[0].reason);
+    let moved = extra.replace("xS = 0.85", "xS = 0.95");
+    let g = params_file::parse(&benchmark_file(&[], &moved), "Moved.txt").unwrap();
+    assert!(
+        g.ignored[0].reason.contains("G + S disagree with H") && g.ignored[0].reason.contains("H is used"),
+        "{}",
+        g.ignored[0].reason
+    );
+    same_parameters(&g.bicycle, &presets::benchmark());
     // A key that is none of these is still an error naming it and what is allowed.
     let e = params_file::parse(&benchmark_file(&[], "mQ = 1.0\n"), "q.txt")
         .unwrap_err()

@@ -167,6 +167,53 @@ struct Entry {
     line: usize,
 }
 
+/// The split front frame checked against the benchmark's front frame H, when the file gives
+/// the fork G and the handlebar S: G and S together are H (BicycleParameters combines them
+/// so), so their total mass and combined mass centre must be H's. The tolerance is the
+/// stated uncertainties plus the files' printed precision (0.1 % of the mass, 1 mm). Says
+/// what it found, for the ignored keys' reasons: checked, or by how much they disagree (H
+/// is used either way, as in BicycleParameters' benchmark model).
+fn split_front_frame_note(
+    entries: &[Entry],
+    values: &BTreeMap<String, (f64, f64, usize)>,
+) -> Option<String> {
+    let get = |k: &str| entries.iter().find(|e| e.key == k).map(|e| (e.value, e.uncertainty));
+    let ((mg, umg), (xg, uxg), (zg, uzg)) = (get("mG")?, get("xG")?, get("zG")?);
+    let ((ms, ums), (xs, uxs), (zs, uzs)) = (get("mS")?, get("xS")?, get("zS")?);
+    let (&(mh, umh, _), &(xh, uxh, _), &(zh, uzh, _)) =
+        (values.get("mH")?, values.get("xH")?, values.get("zH")?);
+    let m = mg + ms;
+    if !(m > 0.0) {
+        return Some("G + S not checked against H: their masses do not add to a positive mass".into());
+    }
+    let centre = |a: f64, b: f64| (mg * a + ms * b) / m;
+    let (xc, zc) = (centre(xg, xs), centre(zg, zs));
+    let spread = |ua: f64, ub: f64| (mg * ua).hypot(ms * ub) / m;
+    let mass_tol = 1e-3 * mh.abs() + umg.hypot(ums).hypot(umh);
+    let x_tol = 1e-3 + spread(uxg, uxs).hypot(uxh);
+    let z_tol = 1e-3 + spread(uzg, uzs).hypot(uzh);
+    let (dm, dx, dz) = (m - mh, xc - xh, zc - zh);
+    let fmt = crate::input::fmt_num;
+    if dm.abs() <= mass_tol && dx.abs() <= x_tol && dz.abs() <= z_tol {
+        Some(format!(
+            "checked: G + S = H (mass {} kg, mass centre ({}, {}) m, within the stated uncertainties)",
+            fmt(m),
+            fmt(xc),
+            fmt(zc)
+        ))
+    } else {
+        Some(format!(
+            "G + S disagree with H: mass {} kg against mH = {} kg, mass centre ({}, {}) m against (xH, zH) = ({}, {}) m, beyond the stated uncertainties; H is used",
+            fmt(m),
+            fmt(mh),
+            fmt(xc),
+            fmt(zc),
+            fmt(xh),
+            fmt(zh)
+        ))
+    }
+}
+
 /// The allowed keys, for messages.
 fn allowed_keys() -> String {
     format!(
@@ -362,6 +409,13 @@ fn assemble(
             line: e.line,
             reason,
         });
+    }
+    if let Some(note) = split_front_frame_note(&entries, &values) {
+        for k in ignored.iter_mut() {
+            if k.reason.contains("split front frame") {
+                k.reason = format!("{}; {note}", k.reason);
+            }
+        }
     }
     ignored.sort_by_key(|k| k.line);
     let mut bicycle = presets::benchmark();
