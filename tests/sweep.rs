@@ -413,6 +413,15 @@ fn the_sweep_recording_holds_each_models_map_cases_and_boundary() {
         }
     }
     assert!(checked > 0);
+    // Its colours span 0 to twice the sweep's tolerance, whatever a runaway case holds.
+    let ranges = bikecheck::record::read_component::<rerun::components::ValueRange>(
+        &rrd,
+        "/maps/whipple/grid",
+        rerun::Tensor::descriptor_value_range().component,
+    )
+    .unwrap();
+    assert_eq!(ranges.len(), 1);
+    assert_eq!([ranges[0].start(), ranges[0].end()], [0.0, 2.0 * s.tolerance]);
 
     // The case plane has axes: ticks at the axes' own values, with units, and titles.
     let labels = |entity: &str| -> Vec<String> {

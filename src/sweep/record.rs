@@ -148,10 +148,14 @@ pub fn record_sweep(w: &Written, _out_dir: &Path, path: &Path) -> Result<u64, Re
             ];
             rec.log_static(
                 format!("maps/{}/grid", m.model),
+                // Colours from 0 to twice the tolerance (the tolerance mid-scale): one case
+                // that ran away (relative RMS 1e10) would otherwise paint every other cell the
+                // colour of zero. Hovering a cell still shows its value.
                 &Tensor::new(
                     TensorData::new(vec![n2 as u64, n1 as u64], TensorBuffer::F64(grid.into()))
                         .with_dim_names(dims),
-                ),
+                )
+                .with_value_range([0.0, 2.0 * s.tolerance]),
             )?;
             let x_axis = Axis {
                 title: a1.title(),
