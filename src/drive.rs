@@ -196,6 +196,22 @@ impl SampledSteer {
     pub fn new(dt: f64, angle: Vec<f64>, rate: Vec<f64>) -> Self {
         SampledSteer { dt, angle, rate }
     }
+
+    /// The history from sample `start` on, its time starting at 0 there. A prediction
+    /// restarted at `start` reads its steer from this rather than from the whole history at
+    /// `start dt + t`: the rounding of that sum can put a step's first stage in the interval
+    /// before a knot and the rest after it, where the cubic's acceleration jumps; an
+    /// integrator with tight tolerances then shrinks the step without end or accepts a wrong
+    /// one (the exact model restarted at 2.0 s in the default scene jumped to a roll rate of
+    /// 8.7 rad/s). Shifted by whole samples, the knots are where the run's breaks are.
+    pub fn from_sample(&self, start: usize) -> SampledSteer {
+        let start = start.min(self.angle.len().saturating_sub(1));
+        SampledSteer {
+            dt: self.dt,
+            angle: self.angle[start..].to_vec(),
+            rate: self.rate[start..].to_vec(),
+        }
+    }
 }
 
 impl SteerSignal for SampledSteer {
@@ -469,6 +485,8 @@ struct ModelContext<'a> {
     n: usize,
     /// The engine's measured steer, when the drive is replay.
     history: Option<&'a dyn SteerSignal>,
+    /// The same, as samples (for restarts shifted by whole samples).
+    sampled: Option<&'a SampledSteer>,
     /// With replay and a `replay_horizon`: the engine's states (one per sample) and the
     /// number of samples between restarts.
     restarts: Option<(&'a [EngineState], usize)>,
@@ -784,7 +802,12 @@ fn run_whipple_nonlinear(
             Some((states, every)) => {
                 let samples = std::cell::RefCell::new(NonlinearRun::default());
                 let tr = stitch_restarts(n, every, dt, states, &|t0, a, len| {
-                    let sig = Shifted { inner: h, t0 };
+                    let tail = c.sampled.map(|s| s.from_sample((t0 / dt).round() as usize));
+                    let shifted = Shifted { inner: h, t0 };
+                    let sig: &dyn SteerSignal = match &tail {
+                        Some(t) => t,
+                        None => &shifted,
+                    };
                     let s0 = sig.sample(0.0);
                     let start = Initial {
                         speed: a.speed,
@@ -793,7 +816,7 @@ fn run_whipple_nonlinear(
                         steer: s0.angle,
                         steer_rate: s0.rate,
                     };
-                    let seg = replay(&sig, &start, len)?;
+                    let seg = replay(sig, &start, len)?;
                     let mut all = samples.borrow_mut();
                     all.samples
                         .extend(seg.samples.iter().map(|s| nonlinear::NonlinearSample {
@@ -886,9 +909,8 @@ pub fn model(
     engine_steer: Option<&SampledSteer>,
     engine_states: &[EngineState],
 ) -> anyhow::Result<Driven> {
-    let history = engine_steer
-        .filter(|_| drive == DriveMode::Replay)
-        .map(|s| s as &dyn SteerSignal);
+    let sampled = engine_steer.filter(|_| drive == DriveMode::Replay);
+    let history = sampled.map(|s| s as &dyn SteerSignal);
     let restarts = scene
         .scene
         .models
@@ -905,6 +927,7 @@ pub fn model(
         dt,
         n,
         history,
+        sampled,
         restarts,
         rider,
         prescribed,

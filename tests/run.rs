@@ -158,12 +158,30 @@ fn replay_in_the_default_scene_restarted_every_second() {
          whipple one shot {:.3e} (diverges at {:?} s); huang's roll first off by its tolerance at {huang_departs:?} s (H = 0.5 s)",
         whipple_one.relative_rms, whipple_one.divergence_time
     );
+    let exact = run_at(1.0, "reference = \"whipple_nonlinear\"");
+    let (w1, engine1) = (
+        roll(&exact, "whipple").relative_rms,
+        exact.engine_reference.as_ref().unwrap().states["roll"].relative_rms,
+    );
+    let nl = exact
+        .models
+        .iter()
+        .find(|m| m.name == "whipple_nonlinear")
+        .unwrap();
+    eprintln!("1 s horizon: whipple against whipple_nonlinear {w1:.4}, the engine's own error {engine1:.4}");
+    // The exact model restarted every second keeps both wheels down (restarted at 2.0 s it
+    // once jumped to 8.7 rad/s of roll rate and lost its rear contact).
+    let run = nl.nonlinear.as_ref().unwrap();
+    assert!(run.stop.is_none() && run.contact_lost(1.0).is_none(), "{:?}", run.stop);
     // The claims: the error grows with the horizon for every model, and against the exact
     // model Whipple's prediction is far better than against the engine.
     for errs in [&whipple, &astrom, &huang] {
         assert!(errs[0] < errs[1] && errs[1] < errs[2], "{errs:?}");
     }
     assert!(whipple[2] < whipple_one.relative_rms);
+    // In this weaving scene the linear model's own small-angle error, not the engine's,
+    // dominates its 1 s prediction.
+    assert!(w1 > engine1, "{w1} vs {engine1}");
     // Doubling the horizon multiplies the error by roughly e^(3.1 s^-1 * extra time); at
     // least by e^(0.5 * 3.1 * 0.5) between 0.5 and 1 s.
     assert!(
@@ -198,6 +216,9 @@ fn replay_in_the_default_scene_restarted_every_second() {
         "huang's departure time at H = 0.5 s (s)",
         huang_departs.unwrap(),
     );
+    let q = readme::after(&text, "Whipple's 1 s prediction is", 2);
+    q[0].check("whipple's 1 s prediction against whipple_nonlinear (%)", 100.0 * w1);
+    q[1].check("the engine's own 1 s replay error (%)", 100.0 * engine1);
 }
 
 /// Restarting a model from its own one-shot trajectory at every `every`-th sample must give
