@@ -44,19 +44,7 @@ pub fn blowup_speed(initial_speed: f64) -> f64 {
 /// `limit` m/s ([`blowup_speed`]): a non-finite angle, rate, speed or position, or the
 /// forward speed or a tyre's slip speed beyond `limit`. `None` for a plausible state.
 pub fn blown_up(s: &EngineState, limit: f64) -> Option<String> {
-    let numbers = [
-        ("roll", s.roll),
-        ("roll_rate", s.roll_rate),
-        ("steer", s.steer),
-        ("steer_rate", s.steer_rate),
-        ("yaw", s.yaw),
-        ("yaw_rate", s.yaw_rate),
-        ("pitch", s.pitch),
-        ("speed", s.speed),
-        ("mass centre x", s.mass_centre[0]),
-        ("mass centre y", s.mass_centre[1]),
-        ("mass centre z", s.mass_centre[2]),
-    ];
+    let numbers = crate::engine::state_fields(s);
     if let Some((name, v)) = numbers.iter().find(|(_, v)| !v.is_finite()) {
         return Some(format!("{name} is {v}"));
     }

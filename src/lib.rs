@@ -10,8 +10,6 @@
 pub mod analytic;
 pub mod bicycle;
 pub mod output;
-/// The former name of [`output`] (printing and output checks), kept for existing callers.
-pub use output as cli_io;
 pub mod compare;
 pub mod control;
 pub mod drive;

@@ -171,8 +171,8 @@ fn cmd_eigen(bicycle: &str, speeds: &str, json: bool, plot_path: Option<PathBuf>
     let b = bikecheck::scene::resolve_bicycle_spec(bicycle)?;
     let speeds = parse_speeds(speeds)?;
     if let Some(p) = &plot_path {
-        bikecheck::cli_io::check_outputs(
-            &[bikecheck::cli_io::Output::file("--plot", p, Some("png"))],
+        bikecheck::output::check_outputs(
+            &[bikecheck::output::Output::file("--plot", p, Some("png"))],
             &bicycle_inputs(bicycle),
         )?;
     }
@@ -254,7 +254,7 @@ struct Exports {
     mjcf_speed: Option<f64>,
 }
 
-use bikecheck::cli_io::is_stdout;
+use bikecheck::output::is_stdout;
 
 /// The input files behind a `--bicycle` value (a parameter file, or a scene file), which no
 /// output may overwrite.
@@ -283,12 +283,12 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
     };
     let mut outputs = Vec::new();
     if let Some(p) = &exports.benchmark {
-        outputs.push(bikecheck::cli_io::Output::data("--export-benchmark", p));
+        outputs.push(bikecheck::output::Output::data("--export-benchmark", p));
     }
     if let Some(p) = &exports.mjcf {
-        outputs.push(bikecheck::cli_io::Output::data("--export-mjcf", p));
+        outputs.push(bikecheck::output::Output::data("--export-mjcf", p));
     }
-    bikecheck::cli_io::check_outputs(&outputs, &bicycle_inputs(spec))?;
+    bikecheck::output::check_outputs(&outputs, &bicycle_inputs(spec))?;
     let to_stdout = outputs.iter().filter(|o| is_stdout(o.path)).count();
     let mut written = Vec::new();
     if let Some(p) = &exports.benchmark {
@@ -311,7 +311,7 @@ fn cmd_bicycle(spec: &str, json: bool, exports: Exports) -> Result<()> {
         if is_stdout(p) {
             bikecheck::out!("{text}");
         } else {
-            report::write_atomic(p, text.as_bytes())
+            bikecheck::output::write_bytes(p, text.as_bytes())
                 .with_context(|| format!("{}: cannot write", p.display()))?;
             eprintln!("wrote {what} {}", p.display());
         }
@@ -385,12 +385,12 @@ fn cmd_scenes() -> Result<()> {
 fn cmd_stability(a: bikecheck::stability::StabilityArgs) -> Result<()> {
     let mut outputs = Vec::new();
     if let Some(p) = &a.plot {
-        outputs.push(bikecheck::cli_io::Output::file("--plot", p, Some("png")));
+        outputs.push(bikecheck::output::Output::file("--plot", p, Some("png")));
     }
     if let Some(p) = &a.rrd {
-        outputs.push(bikecheck::cli_io::Output::file("--rrd", p, None));
+        outputs.push(bikecheck::output::Output::file("--rrd", p, None));
     }
-    bikecheck::cli_io::check_outputs(&outputs, &bicycle_inputs(&a.bicycle))?;
+    bikecheck::output::check_outputs(&outputs, &bicycle_inputs(&a.bicycle))?;
     if let Ok(speeds) = bikecheck::stability::cli::parse_speeds(&a.speeds) {
         eprintln!(
             "stability: identifying the engine's eigenvalues at {} speeds at dt = {} s, then root finding for the critical speeds{} (about 30 s for the default 25 speeds on 2 cores; the table comes at the end)",
@@ -486,13 +486,13 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     // or another output.
     let mut outputs = Vec::new();
     if let Some(p) = &args.json {
-        outputs.push(bikecheck::cli_io::Output::data("--json", p));
+        outputs.push(bikecheck::output::Output::data("--json", p));
     }
     if let Some(p) = &args.csv {
-        outputs.push(bikecheck::cli_io::Output::data("--csv", p));
+        outputs.push(bikecheck::output::Output::data("--csv", p));
     }
     if let Some(Sink::File(p)) = &sink {
-        outputs.push(bikecheck::cli_io::Output::file("--rrd", p, None));
+        outputs.push(bikecheck::output::Output::file("--rrd", p, None));
     }
     let scene_file = std::path::Path::new(&spec);
     let bicycle_file = loaded
@@ -508,11 +508,11 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     if let Some(f) = &bicycle_file {
         inputs.push(("scene's bicycle file", f));
     }
-    bikecheck::cli_io::check_outputs(&outputs, &inputs)?;
+    bikecheck::output::check_outputs(&outputs, &inputs)?;
     if let Some(sink) = &sink {
         record::check_sink(sink)?;
     }
-    let data_to_stdout = outputs.iter().any(|o| bikecheck::cli_io::is_stdout(o.path));
+    let data_to_stdout = outputs.iter().any(|o| bikecheck::output::is_stdout(o.path));
     // Say so before a run whose outputs would fill hundreds of MB.
     if dt > 0.0 && duration.is_finite() {
         let interval = loaded.scene.outputs.interval(dt).max(dt);
@@ -567,8 +567,8 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     let mut json_text = None;
     if let Some(p) = &args.json {
         let text = serde_json::to_string_pretty(&report::to_json(&out))? + "\n";
-        if bikecheck::cli_io::is_stdout(p) {
-            bikecheck::cli_io::out(&text);
+        if bikecheck::output::is_stdout(p) {
+            bikecheck::output::out(&text);
         } else {
             json_text = Some((p.clone(), text));
         }
@@ -576,8 +576,8 @@ fn cmd_run(args: RunArgs) -> Result<i32> {
     let mut csv_bytes = None;
     if let Some(p) = &args.csv {
         let bytes = report::to_csv(&out)?;
-        if bikecheck::cli_io::is_stdout(p) {
-            bikecheck::cli_io::out(&String::from_utf8_lossy(&bytes));
+        if bikecheck::output::is_stdout(p) {
+            bikecheck::output::out(&String::from_utf8_lossy(&bytes));
         } else {
             csv_bytes = Some((p.clone(), bytes));
         }

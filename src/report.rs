@@ -6,7 +6,6 @@ use crate::compare;
 use crate::run::RunOutput;
 use crate::trace::{PlotSeries, RunTrace};
 use serde_json::{json, Value};
-use std::path::Path;
 
 /// Engine-level figures of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -369,16 +368,6 @@ pub fn summary_table(out: &RunOutput) -> String {
         }
     }
     s
-}
-
-/// Write `bytes` to `path` atomically (see [`crate::output::write_bytes`]).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    crate::output::write_bytes(path, bytes).map(|_| ())
-}
-
-/// Fail early if `path` cannot be written (see [`crate::output::check_writable`]).
-pub fn check_writable(path: &Path) -> std::io::Result<()> {
-    crate::output::check_writable(path)
 }
 
 /// Sample indices of the logged grid.

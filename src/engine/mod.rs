@@ -864,7 +864,7 @@ fn joint_error(scene: &Scene, s: &[measure::BodyState; 4]) -> f64 {
 }
 
 /// Every scalar of a state with its name, for finiteness checks and messages.
-fn state_fields(s: &EngineState) -> [(&'static str, f64); 30] {
+pub fn state_fields(s: &EngineState) -> [(&'static str, f64); 30] {
     [
         ("roll", s.roll),
         ("roll_rate", s.roll_rate),

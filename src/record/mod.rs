@@ -209,7 +209,7 @@ pub fn check_output_path(path: &Path) -> Result<(), RecordError> {
     if path.is_dir() {
         return Err(fail("it is a directory".into()));
     }
-    let dir = parent_dir(path);
+    let dir = crate::output::parent_dir(path);
     match std::fs::metadata(&dir) {
         Ok(m) if m.is_dir() => {}
         Ok(_) => return Err(fail(format!("{} is not a directory", dir.display()))),
@@ -221,31 +221,8 @@ pub fn check_output_path(path: &Path) -> Result<(), RecordError> {
         }
     }
     // Permission bits do not tell the whole story (read-only mounts, ACLs, root): try it.
-    let probe = sibling_temp_path(path, "probe");
-    match std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&probe)
-    {
-        Ok(f) => {
-            drop(f);
-            std::fs::remove_file(&probe).map_err(|e| fail(format!("removing probe file: {e}")))
-        }
-        Err(e) => Err(fail(format!(
-            "cannot create a file in {}: {e}",
-            dir.display()
-        ))),
-    }
-}
-
-/// The directory a file path lives in (`.` for a bare file name).
-fn parent_dir(path: &Path) -> PathBuf {
-    crate::output::parent_dir(path)
-}
-
-/// A hidden, unique path next to `path` (see [`crate::output::temp_path_for`]).
-fn sibling_temp_path(path: &Path, tag: &str) -> PathBuf {
-    crate::output::temp_path_for(path, tag)
+    crate::output::check_writable(path)
+        .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))
 }
 
 /// What the recording's sink writes to: the encoder over the pending output, and the first

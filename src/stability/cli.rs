@@ -503,7 +503,7 @@ fn write_plot(rep: &StudyReport, b: &Bicycle, path: &std::path::Path) -> Result<
 /// `bikecheck stability`: run the study, print the table (or JSON), write the plot.
 pub fn run_command(args: StabilityArgs) -> Result<()> {
     if let Some(p) = &args.plot {
-        crate::report::check_writable(p)
+        crate::output::check_writable(p)
             .with_context(|| format!("--plot {}: cannot write there", p.display()))?;
     }
     if let Some(p) = &args.rrd {

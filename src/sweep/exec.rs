@@ -171,14 +171,15 @@ fn prepare(settings: &Settings, out: &Path) -> anyhow::Result<()> {
         return Ok(());
     }
     let json = serde_json::to_string_pretty(settings)? + "\n";
-    report::write_atomic(&p, json.as_bytes())
+    crate::output::write_bytes(&p, json.as_bytes())
+        .map(|_| ())
         .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", p.display()))
 }
 
 /// Write a case file atomically through [`crate::output::PendingOutput::create_fast`]: a
 /// process killed at any point leaves either no file or the whole file.
 ///
-/// Unlike [`report::write_atomic`] this does not fsync: that costs tens of milliseconds per
+/// Unlike [`crate::output::write_bytes`] this does not fsync: that costs tens of milliseconds per
 /// case and serialises the threads on the disk, and it only matters for a machine crash,
 /// after which a torn file fails to parse and [`read_case`] treats the case as unfinished.
 fn write_case_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
