@@ -225,11 +225,18 @@ pub fn parent_dir(path: &Path) -> PathBuf {
 /// read-only mount), leaving nothing behind.
 pub fn check_writable(path: &Path) -> io::Result<()> {
     let probe = temp_path_for(path, "probe");
-    std::fs::OpenOptions::new()
+    // Registered like any temporary, so a signal while it exists does not leave it behind.
+    register_temp(&probe);
+    let created = std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)
-        .open(&probe)?;
-    std::fs::remove_file(&probe)
+        .open(&probe);
+    if created.is_ok() {
+        after_creating_temp(&probe);
+    }
+    let result = created.and_then(|_| std::fs::remove_file(&probe));
+    deregister_temp(&probe);
+    result
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -269,6 +276,10 @@ fn lock_live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     // A panic while the lock was held leaves a valid list: keep using it.
     LIVE_TEMPS.lock().unwrap_or_else(|p| p.into_inner())
 }
+
+/// Held while a [`Publication`] renames its outputs, and by the signal handler before it
+/// cleans up: a set is published whole or not at all.
+static PUBLISHING: Mutex<()> = Mutex::new(());
 
 /// Set once a signal handler has removed the temporaries: no new ones may appear after that.
 static STOPPING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
@@ -459,6 +470,8 @@ pub fn install_signal_cleanup() -> io::Result<()> {
         .name("signal-cleanup".into())
         .spawn(move || {
             if let Some(sig) = signals.forever().next() {
+                // Let a publication in progress finish: its set then is whole.
+                let _publishing = PUBLISHING.lock().unwrap_or_else(|p| p.into_inner());
                 let n = remove_live_temps();
                 let name = match sig {
                     SIGINT => "SIGINT",
@@ -789,6 +802,9 @@ impl Publication {
             p.finish_writing()?;
         }
         let mut done = Vec::new();
+        // A signal handler waits for the renames (microseconds), so SIGTERM never splits a
+        // set; only SIGKILL, which nothing can catch, could.
+        let _publishing = PUBLISHING.lock().unwrap_or_else(|p| p.into_inner());
         for p in self.pending.drain(..) {
             let target = p.target().to_owned();
             done.push((target, p.publish()?));

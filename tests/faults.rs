@@ -48,6 +48,16 @@ fn listing(dir: &Path) -> Vec<String> {
     v
 }
 
+/// The temporary files in `dir` that process `pid` made (`.NAME.HOST-PID-N.bikecheck-tmp...`):
+/// those its signal handler must have removed. A SIGKILLed earlier round may leave its own,
+/// which the next write of the same output removes.
+fn temporaries_of(dir: &Path, pid: u32) -> Vec<String> {
+    temporaries(dir)
+        .into_iter()
+        .filter(|n| n.contains(&format!("-{pid}-")) && n.contains(".bikecheck-tmp"))
+        .collect()
+}
+
 /// bikecheck's hidden temporary files in `dir` (lock files are not temporaries).
 fn temporaries(dir: &Path) -> Vec<String> {
     listing(dir)
@@ -392,6 +402,7 @@ fn seeded_kills_of_sweep_never_leave_a_torn_file_and_resume_completes_the_same_o
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
+        let pid = child.id();
         // Kill anywhere in the first 1.2 clean durations: in cases, in the merge, or after.
         let at = Duration::from_secs_f64(rng.unit() * 1.2 * clean);
         std::thread::sleep(at);
@@ -399,7 +410,7 @@ fn seeded_kills_of_sweep_never_leave_a_torn_file_and_resume_completes_the_same_o
         let status = wait_at_most(child, Duration::from_secs(60), "a killed sweep").status;
         if sig == 15 && status.code() == Some(143) {
             for d in [out.clone(), out.join("cases")] {
-                assert!(temporaries(&d).is_empty(), "SIGTERM left {:?} in {}", temporaries(&d), d.display());
+                assert!(temporaries_of(&d, pid).is_empty(), "SIGTERM left {:?} in {}", temporaries_of(&d, pid), d.display());
             }
         }
         for name in listing(&out.join("cases")).iter().filter(|n| !n.starts_with('.')) {
@@ -465,6 +476,7 @@ fn seeded_kills_of_run_never_leave_a_torn_or_mixed_set() {
         let duration = 10.0 + round as f64 * 0.5;
         let sig = if round % 2 == 0 { 9 } else { 15 };
         let child = run(duration).spawn().unwrap();
+        let pid = child.id();
         let at = Duration::from_secs_f64(rng.unit() * 1.2 * clean);
         std::thread::sleep(at);
         signal(&child, sig);
@@ -473,7 +485,7 @@ fn seeded_kills_of_run_never_leave_a_torn_or_mixed_set() {
             survived += 1;
         }
         if sig == 15 && status.code() == Some(143) {
-            assert!(temporaries(dir.path()).is_empty(), "SIGTERM left {:?}", temporaries(dir.path()));
+            assert!(temporaries_of(dir.path(), pid).is_empty(), "SIGTERM left {:?}", temporaries_of(dir.path(), pid));
         }
         let j = json_whole(&json).unwrap_or_else(|e| panic!("round {round} at {at:?}: {e}"));
         let rows = csv_whole(&csv).unwrap_or_else(|e| panic!("round {round} at {at:?}: {e}"));
