@@ -9,12 +9,12 @@
 
 pub mod analytic;
 pub mod bicycle;
-pub mod output;
 pub mod compare;
 pub mod control;
 pub mod drive;
 pub mod engine;
 pub mod input;
+pub mod output;
 pub mod plot;
 pub mod range;
 pub mod record;

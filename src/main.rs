@@ -627,7 +627,9 @@ fn main() {
     let cli = Cli::parse();
     // A signal must not leave hidden temporary files behind (the final names are safe anyway).
     if let Err(e) = bikecheck::output::install_signal_cleanup() {
-        eprintln!("warning: cannot watch for SIGINT/SIGTERM ({e}): a kill may leave temporary files");
+        eprintln!(
+            "warning: cannot watch for SIGINT/SIGTERM ({e}): a kill may leave temporary files"
+        );
     }
     let result = match cli.command {
         None => cmd_run(RunArgs::default()),

@@ -431,14 +431,12 @@ pub fn remove_stale_temps_in(dir: &Path) -> usize {
     for e in entries.flatten() {
         let file_name = e.file_name().to_string_lossy().into_owned();
         // The output's name is the part before the owner: try each split point.
-        let owner = file_name
-            .strip_prefix('.')
-            .and_then(|rest| {
-                rest.match_indices('.').find_map(|(i, _)| {
-                    let name = &rest[..i];
-                    temp_owner(&file_name, name).or_else(|| legacy_temp_owner(&file_name, name))
-                })
-            });
+        let owner = file_name.strip_prefix('.').and_then(|rest| {
+            rest.match_indices('.').find_map(|(i, _)| {
+                let name = &rest[..i];
+                temp_owner(&file_name, name).or_else(|| legacy_temp_owner(&file_name, name))
+            })
+        });
         if let Some(pid) = owner {
             if !process_alive(pid) && std::fs::remove_file(e.path()).is_ok() {
                 removed += 1;
@@ -557,7 +555,11 @@ impl PendingOutput {
                 }
                 Err(e) => {
                     deregister_temp(&temp);
-                    return Err(named_error(target, "creating a temporary file beside it", e));
+                    return Err(named_error(
+                        target,
+                        "creating a temporary file beside it",
+                        e,
+                    ));
                 }
             }
         };
@@ -627,7 +629,11 @@ impl PendingOutput {
             if let Err(e) = r {
                 let _ = std::fs::remove_file(temp);
                 self.dest = Dest::InPlace;
-                return Err(named_error(&self.target, "moving the finished file into place", e));
+                return Err(named_error(
+                    &self.target,
+                    "moving the finished file into place",
+                    e,
+                ));
             }
             self.dest = Dest::InPlace;
         }
@@ -663,7 +669,9 @@ impl Write for PendingOutput {
                 let _ = io::stdout().flush();
                 Ok(())
             }
-            Some(w) => w.flush().map_err(|e| named_error(&self.target, "writing", e)),
+            Some(w) => w
+                .flush()
+                .map_err(|e| named_error(&self.target, "writing", e)),
         }
     }
 }
@@ -1046,7 +1054,10 @@ mod tests {
             msg.contains("/dev/full") && msg.contains("no space left on device"),
             "{msg}"
         );
-        assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+        assert!(std::fs::metadata("/dev/full")
+            .unwrap()
+            .file_type()
+            .is_char_device());
     }
 
     #[test]
@@ -1054,18 +1065,27 @@ mod tests {
         let d = temp_dir("stale");
         let t = d.join("cases.csv");
         // A process id that cannot exist (above the kernel's pid_max limit of 2^22).
-        let dead = d.join(format!(".cases.csv.{}-4999999-0{TEMP_MARK}.csv", host_name()));
+        let dead = d.join(format!(
+            ".cases.csv.{}-4999999-0{TEMP_MARK}.csv",
+            host_name()
+        ));
         let legacy = d.join(".cases.csv.tmp-4999998");
         let live = temp_path_for(&t, "");
         let other_host = d.join(format!(".cases.csv.otherhost-4999999-0{TEMP_MARK}.csv"));
         for p in [&dead, &legacy, &live, &other_host] {
             std::fs::write(p, b"x").unwrap();
         }
-        assert_eq!(temp_owner(&dead.file_name().unwrap().to_string_lossy(), "cases.csv"), Some(4999999));
+        assert_eq!(
+            temp_owner(&dead.file_name().unwrap().to_string_lossy(), "cases.csv"),
+            Some(4999999)
+        );
         assert_eq!(remove_stale_temps(&t), 2);
         assert!(!dead.exists() && !legacy.exists());
         assert!(live.exists(), "a live process's temporary was removed");
-        assert!(other_host.exists(), "another machine's temporary was removed");
+        assert!(
+            other_host.exists(),
+            "another machine's temporary was removed"
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 
@@ -1075,7 +1095,11 @@ mod tests {
         let a = FolderLock::acquire(&d, FolderUse::Exclusive, None).unwrap();
         let e = FolderLock::acquire(&d, FolderUse::Exclusive, None).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("another bikecheck") && msg.contains(&format!("pid {}", std::process::id())), "{msg}");
+        assert!(
+            msg.contains("another bikecheck")
+                && msg.contains(&format!("pid {}", std::process::id())),
+            "{msg}"
+        );
         assert!(FolderLock::acquire(&d, FolderUse::Shared, Some("shard-1-of-2")).is_err());
         drop(a);
         let s1 = FolderLock::acquire(&d, FolderUse::Shared, Some("shard-1-of-2")).unwrap();
@@ -1094,6 +1118,9 @@ mod tests {
         let t = std::env::temp_dir().join("bikecheck-space-check.rrd");
         check_free_space(&[("--rrd", &t, 1e3)]).unwrap();
         let e = check_free_space(&[("--rrd", &t, free as f64 * 10.0 + 1e18)]).unwrap_err();
-        assert!(e.to_string().contains("--rrd") && e.to_string().contains("free"), "{e}");
+        assert!(
+            e.to_string().contains("--rrd") && e.to_string().contains("free"),
+            "{e}"
+        );
     }
 }

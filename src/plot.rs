@@ -105,7 +105,10 @@ pub fn root_locus(
 
 /// Draw with `draw` on a temporary file and publish it atomically as `path`
 /// ([`crate::output::write_via_path`]); errors name `path`.
-fn publish(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result<(), PlotError> {
+fn publish(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
     use crate::output::WriteViaPathError;
     let shown = path.display().to_string();
     crate::output::write_via_path(path, draw)

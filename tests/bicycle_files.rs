@@ -281,11 +281,16 @@ fn a_split_front_frame_is_ignored_and_the_benchmark_values_are_used() {
     assert!(f.ignored[0].reason.contains("split front frame"));
     // G + S = H is checked: these add to the benchmark's 4 kg at its (0.9, -0.7) m; with the
     // handlebar moved 10 cm forward the combined centre is 5 cm off, beyond the uncertainties.
-    assert!(f.ignored[0].reason.contains("checked: G + S = H"), "{}", f.ignored[0].reason);
+    assert!(
+        f.ignored[0].reason.contains("checked: G + S = H"),
+        "{}",
+        f.ignored[0].reason
+    );
     let moved = extra.replace("xS = 0.85", "xS = 0.95");
     let g = params_file::parse(&benchmark_file(&[], &moved), "Moved.txt").unwrap();
     assert!(
-        g.ignored[0].reason.contains("G + S disagree with H") && g.ignored[0].reason.contains("H is used"),
+        g.ignored[0].reason.contains("G + S disagree with H")
+            && g.ignored[0].reason.contains("H is used"),
         "{}",
         g.ignored[0].reason
     );

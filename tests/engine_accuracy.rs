@@ -65,7 +65,11 @@ fn the_engines_own_error_across_speeds_and_settings_is_as_the_readme_says() {
     let text = readme::text();
     let default = EngineSettings::default();
     // "Across speeds (1 ms x 4 substeps, rapier's contact): 0.23 % at 7 m/s, ..."
-    let q = readme::after(&text, "Across speeds (1 ms x 4 substeps, rapier's contact):", 12);
+    let q = readme::after(
+        &text,
+        "Across speeds (1 ms x 4 substeps, rapier's contact):",
+        12,
+    );
     for k in 0..6 {
         let speed = q[2 * k + 1].value;
         let err = roll_error(speed, &default);
@@ -84,13 +88,28 @@ fn the_engines_own_error_across_speeds_and_settings_is_as_the_readme_says() {
             },
         );
         eprintln!("4 m/s with {substeps} substeps: {err:.3} %");
-        q[2 * k].check(&format!("the roll error at 4 m/s, {substeps} substeps (%)"), err);
+        q[2 * k].check(
+            &format!("the roll error at 4 m/s, {substeps} substeps (%)"),
+            err,
+        );
     }
     // The settings table at 5 m/s: rapier's defaults, then the two fixes in turn.
     let rows = [
-        ("| rapier's defaults (1 stabilization iteration), tyres released on the ground |", 1, false),
-        ("| 2 stabilization iterations (bikecheck's default) |", 2, false),
-        ("| and the contacts settled at t = 0 (bikecheck's default) |", 2, true),
+        (
+            "| rapier's defaults (1 stabilization iteration), tyres released on the ground |",
+            1,
+            false,
+        ),
+        (
+            "| 2 stabilization iterations (bikecheck's default) |",
+            2,
+            false,
+        ),
+        (
+            "| and the contacts settled at t = 0 (bikecheck's default) |",
+            2,
+            true,
+        ),
     ];
     for (row, iterations, settle) in rows {
         let err = roll_error(

@@ -117,7 +117,11 @@ fn csv_whole(p: &Path) -> Result<Vec<Vec<String>>, String> {
         .collect();
     let n = rows.first().map_or(0, Vec::len);
     if let Some((i, r)) = rows.iter().enumerate().find(|(_, r)| r.len() != n) {
-        return Err(format!("{}: row {i} has {} fields, the header {n}", p.display(), r.len()));
+        return Err(format!(
+            "{}: row {i} has {} fields, the header {n}",
+            p.display(),
+            r.len()
+        ));
     }
     Ok(rows)
 }
@@ -211,12 +215,19 @@ fn a_disk_that_fills_during_the_run_ends_it_with_a_message_naming_the_file() {
     fill(&disk.0);
     let out = wait_at_most(child, Duration::from_secs(120), "run on a full disk");
     let stderr = text(&out.stderr);
-    assert!(!out.status.success(), "a run on a full disk succeeded: {stderr}");
+    assert!(
+        !out.status.success(),
+        "a run on a full disk succeeded: {stderr}"
+    );
     assert!(
         stderr.contains("no space left on device") && stderr.contains("o.rrd"),
         "the message must name the file and say the disk is full: {stderr}"
     );
-    assert_eq!(listing(&disk.0), vec!["filler"], "a partial output or a temporary remains");
+    assert_eq!(
+        listing(&disk.0),
+        vec!["filler"],
+        "a partial output or a temporary remains"
+    );
 }
 
 #[test]
@@ -237,7 +248,11 @@ fn outputs_that_cannot_fit_are_refused_before_the_run() {
         "{stderr}"
     );
     // Refused before any work: no table on stdout, nothing written.
-    assert!(out.stdout.is_empty(), "the run started: {}", text(&out.stdout));
+    assert!(
+        out.stdout.is_empty(),
+        "the run started: {}",
+        text(&out.stdout)
+    );
     assert!(listing(&disk.0).is_empty());
 }
 
@@ -247,20 +262,39 @@ fn outputs_that_cannot_fit_are_refused_before_the_run() {
 #[test]
 fn device_nodes_are_written_in_place_and_a_full_device_is_an_error() {
     let out = bin()
-        .args(["run", "--duration", "0.3", "--json", "/dev/null", "--csv", "/dev/null", "--rrd", "/dev/null"])
+        .args([
+            "run",
+            "--duration",
+            "0.3",
+            "--json",
+            "/dev/null",
+            "--csv",
+            "/dev/null",
+            "--rrd",
+            "/dev/null",
+        ])
         .output()
         .unwrap();
     let null_ok = std::fs::metadata("/dev/null").is_ok_and(|m| m.file_type().is_char_device());
     if !null_ok && is_root() {
         // Put the node back before failing, so the rest of the machine keeps working.
         let _ = std::fs::remove_file("/dev/null");
-        let _ = Command::new("mknod").args(["-m", "666", "/dev/null", "c", "1", "3"]).status();
+        let _ = Command::new("mknod")
+            .args(["-m", "666", "/dev/null", "c", "1", "3"])
+            .status();
     }
     assert!(null_ok, "/dev/null was replaced by a regular file");
     assert!(out.status.success(), "{}", text(&out.stderr));
 
     let out = bin()
-        .args(["run", "--duration", "0.3", "--no-rrd", "--json", "/dev/full"])
+        .args([
+            "run",
+            "--duration",
+            "0.3",
+            "--no-rrd",
+            "--json",
+            "/dev/full",
+        ])
         .output()
         .unwrap();
     let stderr = text(&out.stderr);
@@ -269,16 +303,32 @@ fn device_nodes_are_written_in_place_and_a_full_device_is_an_error() {
         stderr.contains("/dev/full") && stderr.contains("no space left on device"),
         "{stderr}"
     );
-    assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+    assert!(std::fs::metadata("/dev/full")
+        .unwrap()
+        .file_type()
+        .is_char_device());
 
     // `-` and /dev/stdout are one stream: refused like two `-`.
     let out = bin()
-        .args(["run", "--duration", "0.3", "--no-rrd", "--json", "-", "--csv", "/dev/stdout"])
+        .args([
+            "run",
+            "--duration",
+            "0.3",
+            "--no-rrd",
+            "--json",
+            "-",
+            "--csv",
+            "/dev/stdout",
+        ])
         .stdout(Stdio::piped())
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(text(&out.stderr).contains("same stream"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("same stream"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
@@ -343,7 +393,11 @@ const SWEEP_OUTPUTS: [&str; 6] = [
 
 fn sweep_cmd(file: &Path, out: &Path, extra: &[&str]) -> Command {
     let mut c = bin();
-    c.arg("sweep").arg(file).args(["--jobs", "1", "--out"]).arg(out).args(extra);
+    c.arg("sweep")
+        .arg(file)
+        .args(["--jobs", "1", "--out"])
+        .arg(out)
+        .args(extra);
     c
 }
 
@@ -361,7 +415,10 @@ fn a_second_sweep_on_the_same_folder_is_refused_at_once() {
     let lock = out.join(".bikecheck.lock");
     let start = Instant::now();
     while !std::fs::read_to_string(&lock).is_ok_and(|t| t.contains("pid")) {
-        assert!(start.elapsed() < Duration::from_secs(30), "the first sweep never locked");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the first sweep never locked"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     let t0 = Instant::now();
@@ -410,11 +467,20 @@ fn seeded_kills_of_sweep_never_leave_a_torn_file_and_resume_completes_the_same_o
         let status = wait_at_most(child, Duration::from_secs(60), "a killed sweep").status;
         if sig == 15 && status.code() == Some(143) {
             for d in [out.clone(), out.join("cases")] {
-                assert!(temporaries_of(&d, pid).is_empty(), "SIGTERM left {:?} in {}", temporaries_of(&d, pid), d.display());
+                assert!(
+                    temporaries_of(&d, pid).is_empty(),
+                    "SIGTERM left {:?} in {}",
+                    temporaries_of(&d, pid),
+                    d.display()
+                );
             }
         }
-        for name in listing(&out.join("cases")).iter().filter(|n| !n.starts_with('.')) {
-            json_whole(&out.join("cases").join(name)).unwrap_or_else(|e| panic!("round {round}, kill at {at:?}: {e}"));
+        for name in listing(&out.join("cases"))
+            .iter()
+            .filter(|n| !n.starts_with('.'))
+        {
+            json_whole(&out.join("cases").join(name))
+                .unwrap_or_else(|e| panic!("round {round}, kill at {at:?}: {e}"));
         }
         for name in SWEEP_OUTPUTS {
             let p = out.join(name);
@@ -440,7 +506,11 @@ fn seeded_kills_of_sweep_never_leave_a_torn_file_and_resume_completes_the_same_o
     }
     // The finishing run removed what the SIGKILLs left behind.
     assert!(temporaries(&out).is_empty(), "{:?}", temporaries(&out));
-    assert!(temporaries(&out.join("cases")).is_empty(), "{:?}", temporaries(&out.join("cases")));
+    assert!(
+        temporaries(&out.join("cases")).is_empty(),
+        "{:?}",
+        temporaries(&out.join("cases"))
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -485,7 +555,11 @@ fn seeded_kills_of_run_never_leave_a_torn_or_mixed_set() {
             survived += 1;
         }
         if sig == 15 && status.code() == Some(143) {
-            assert!(temporaries_of(dir.path(), pid).is_empty(), "SIGTERM left {:?}", temporaries_of(dir.path(), pid));
+            assert!(
+                temporaries_of(dir.path(), pid).is_empty(),
+                "SIGTERM left {:?}",
+                temporaries_of(dir.path(), pid)
+            );
         }
         let j = json_whole(&json).unwrap_or_else(|e| panic!("round {round} at {at:?}: {e}"));
         let rows = csv_whole(&csv).unwrap_or_else(|e| panic!("round {round} at {at:?}: {e}"));
@@ -493,12 +567,19 @@ fn seeded_kills_of_run_never_leave_a_torn_or_mixed_set() {
         // One set: the JSON's duration is the CSV's last time.
         let last: f64 = rows.last().unwrap()[0].parse().unwrap();
         let d = j["duration"].as_f64().unwrap();
-        assert!((last - d).abs() < 1e-9, "round {round}: JSON of a {d} s run beside the CSV of a {last} s run");
+        assert!(
+            (last - d).abs() < 1e-9,
+            "round {round}: JSON of a {d} s run beside the CSV of a {last} s run"
+        );
     }
     println!("{survived} of 10 runs finished before their signal (clean run {clean:.2} s)");
     // The next run removes the temporaries SIGKILL left.
     assert!(run(1.0).status().unwrap().success());
-    assert!(temporaries(dir.path()).is_empty(), "{:?}", temporaries(dir.path()));
+    assert!(
+        temporaries(dir.path()).is_empty(),
+        "{:?}",
+        temporaries(dir.path())
+    );
 }
 
 #[test]
@@ -519,8 +600,16 @@ fn an_output_equal_to_the_scene_or_to_another_output_is_refused_before_the_run()
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(text(&out.stderr).contains("is the scene file"), "{}", text(&out.stderr));
-    assert_eq!(std::fs::read_to_string(&scene).unwrap(), shipped, "the scene was overwritten");
+    assert!(
+        text(&out.stderr).contains("is the scene file"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&scene).unwrap(),
+        shipped,
+        "the scene was overwritten"
+    );
     let x = dir.path().join("x");
     let out = bin()
         .args(["run", "--no-rrd", "--json"])
@@ -530,6 +619,10 @@ fn an_output_equal_to_the_scene_or_to_another_output_is_refused_before_the_run()
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(text(&out.stderr).contains("the same file"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("the same file"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(out.stdout.is_empty() && !x.exists());
 }

@@ -136,21 +136,42 @@ fn the_linear_models_small_angle_error_scales_as_the_readme_says() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/huang_balance.toml"),
     )
     .unwrap();
-    assert!(scene.contains("amplitude = 0.05"), "the default scene's lean command changed");
+    assert!(
+        scene.contains("amplitude = 0.05"),
+        "the default scene's lean command changed"
+    );
     let dir = tempfile::tempdir().unwrap();
     let rms = |amplitude: &str| {
         let p = dir.path().join(format!("a{amplitude}.toml"));
-        std::fs::write(&p, scene.replace("amplitude = 0.05", &format!("amplitude = {amplitude}")))
-            .unwrap();
+        std::fs::write(
+            &p,
+            scene.replace("amplitude = 0.05", &format!("amplitude = {amplitude}")),
+        )
+        .unwrap();
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
             .arg("run")
             .arg(&p)
-            .args(["--no-rrd", "--analytic-only", "--reference", "whipple_nonlinear", "--json", "-"])
+            .args([
+                "--no-rrd",
+                "--analytic-only",
+                "--reference",
+                "whipple_nonlinear",
+                "--json",
+                "-",
+            ])
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let roll = |m: &str| j["models"][m]["states"]["roll"]["rms_error"].as_f64().unwrap();
+        let roll = |m: &str| {
+            j["models"][m]["states"]["roll"]["rms_error"]
+                .as_f64()
+                .unwrap()
+        };
         (roll("whipple"), roll("astrom"))
     };
     let (w1, a1) = rms("0.05");
@@ -161,5 +182,8 @@ fn the_linear_models_small_angle_error_scales_as_the_readme_says() {
     readme::figure(&text, "(its small-angle error: about").check("the whipple error ratio", ratio);
     // A cube law gives 8; 6 to 10.5 leaves room for the 2 deg release, which is not halved.
     assert!((6.0..10.5).contains(&ratio), "{ratio}");
-    assert!(a2 > 0.7 * a1, "astrom's error shrank with the lean: {a1:.3e} -> {a2:.3e}");
+    assert!(
+        a2 > 0.7 * a1,
+        "astrom's error shrank with the lean: {a1:.3e} -> {a2:.3e}"
+    );
 }

@@ -172,7 +172,11 @@ fn replay_in_the_default_scene_restarted_every_second() {
     // The exact model restarted every second keeps both wheels down (restarted at 2.0 s it
     // once jumped to 8.7 rad/s of roll rate and lost its rear contact).
     let run = nl.nonlinear.as_ref().unwrap();
-    assert!(run.stop.is_none() && run.contact_lost(1.0).is_none(), "{:?}", run.stop);
+    assert!(
+        run.stop.is_none() && run.contact_lost(1.0).is_none(),
+        "{:?}",
+        run.stop
+    );
     // The claims: the error grows with the horizon for every model, and against the exact
     // model Whipple's prediction is far better than against the engine.
     for errs in [&whipple, &astrom, &huang] {
@@ -217,7 +221,10 @@ fn replay_in_the_default_scene_restarted_every_second() {
         huang_departs.unwrap(),
     );
     let q = readme::after(&text, "Whipple's 1 s prediction is", 2);
-    q[0].check("whipple's 1 s prediction against whipple_nonlinear (%)", 100.0 * w1);
+    q[0].check(
+        "whipple's 1 s prediction against whipple_nonlinear (%)",
+        100.0 * w1,
+    );
     q[1].check("the engine's own 1 s replay error (%)", 100.0 * engine1);
 }
 
@@ -329,7 +336,10 @@ fn small_angle_models_error_grows_with_the_initial_lean() {
         // set the lean.
         .replace("roll_setpoint = {", "# roll_setpoint = {")
     };
-    assert!(lean(2.0).contains("# roll_setpoint"), "the default scene's lean command moved");
+    assert!(
+        lean(2.0).contains("# roll_setpoint"),
+        "the default scene's lean command moved"
+    );
     // One run per lean, every model read from it.
     let runs: Vec<run::RunOutput> = [2.0, 10.0, 20.0]
         .iter()

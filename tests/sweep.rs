@@ -421,7 +421,10 @@ fn the_sweep_recording_holds_each_models_map_cases_and_boundary() {
     )
     .unwrap();
     assert_eq!(ranges.len(), 1);
-    assert_eq!([ranges[0].start(), ranges[0].end()], [0.0, 2.0 * s.tolerance]);
+    assert_eq!(
+        [ranges[0].start(), ranges[0].end()],
+        [0.0, 2.0 * s.tolerance]
+    );
 
     // The case plane has axes: ticks at the axes' own values, with units, and titles.
     let labels = |entity: &str| -> Vec<String> {

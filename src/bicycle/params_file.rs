@@ -177,14 +177,21 @@ fn split_front_frame_note(
     entries: &[Entry],
     values: &BTreeMap<String, (f64, f64, usize)>,
 ) -> Option<String> {
-    let get = |k: &str| entries.iter().find(|e| e.key == k).map(|e| (e.value, e.uncertainty));
+    let get = |k: &str| {
+        entries
+            .iter()
+            .find(|e| e.key == k)
+            .map(|e| (e.value, e.uncertainty))
+    };
     let ((mg, umg), (xg, uxg), (zg, uzg)) = (get("mG")?, get("xG")?, get("zG")?);
     let ((ms, ums), (xs, uxs), (zs, uzs)) = (get("mS")?, get("xS")?, get("zS")?);
     let (&(mh, umh, _), &(xh, uxh, _), &(zh, uzh, _)) =
         (values.get("mH")?, values.get("xH")?, values.get("zH")?);
     let m = mg + ms;
     if !(m > 0.0) {
-        return Some("G + S not checked against H: their masses do not add to a positive mass".into());
+        return Some(
+            "G + S not checked against H: their masses do not add to a positive mass".into(),
+        );
     }
     let centre = |a: f64, b: f64| (mg * a + ms * b) / m;
     let (xc, zc) = (centre(xg, xs), centre(zg, zs));

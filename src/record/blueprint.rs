@@ -625,7 +625,10 @@ mod tests {
         );
         // The data keeps to the lower 29 % (plus the margins), leaving the legend 70 %.
         let share = (600.0 - lo) / (hi - lo);
-        assert!((0.27..0.31).contains(&share), "the data takes {share} of the height");
+        assert!(
+            (0.27..0.31).contains(&share),
+            "the data takes {share} of the height"
+        );
         // Three lines up, one down: the legend goes down, with the room below.
         let p = legend_placement(
             &time,

@@ -297,12 +297,11 @@ impl PendingFile {
     /// Opens the stream on a fresh pending output for `target`.
     fn create(target: &Path, builder: RecordingStreamBuilder) -> Result<Self, RecordError> {
         use rerun::external::re_log_encoding::rrd::{CrateVersion, EncodingOptions};
-        let out = crate::output::PendingOutput::create(target).map_err(|e| {
-            RecordError::OutputPath {
+        let out =
+            crate::output::PendingOutput::create(target).map_err(|e| RecordError::OutputPath {
                 path: target.to_owned(),
                 reason: e.to_string(),
-            }
-        })?;
+            })?;
         let encoder = rerun::external::re_log_encoding::Encoder::new_eager(
             CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_COMPRESSED,
@@ -349,7 +348,10 @@ impl PendingFile {
             return Err(fail(e.clone()));
         }
         let Some(mut enc) = st.encoder.take() else {
-            return Err(fail(format!("{}: the stream was closed", self.target.display())));
+            return Err(fail(format!(
+                "{}: the stream was closed",
+                self.target.display()
+            )));
         };
         enc.finish().map_err(|e| fail(e.to_string()))?;
         let mut out = enc.into_inner().map_err(|e| fail(e.to_string()))?;
@@ -1679,7 +1681,10 @@ mod tests {
             for i in 0..200 {
                 p.stream()
                     .unwrap()
-                    .log_static(format!("x{i}"), &Points3D::new(vec![[i as f64, 0.0, 0.0]; 500]))
+                    .log_static(
+                        format!("x{i}"),
+                        &Points3D::new(vec![[i as f64, 0.0, 0.0]; 500]),
+                    )
                     .unwrap();
             }
             let _ = tx.send(p.commit().unwrap_err().to_string());
@@ -1687,7 +1692,10 @@ mod tests {
         let e = rx
             .recv_timeout(Duration::from_secs(120))
             .expect("the recording to a full device did not end");
-        assert!(e.contains("/dev/full") && e.contains("no space left on device"), "{e}");
+        assert!(
+            e.contains("/dev/full") && e.contains("no space left on device"),
+            "{e}"
+        );
     }
 
     #[test]

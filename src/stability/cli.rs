@@ -574,7 +574,9 @@ mod tests {
             .collect();
         let at: Vec<usize> = lines.iter().map(|(k, _)| *k).collect();
         assert_eq!(at, [4, 8, 12, 16, 20, 24, 25, 29, 33]);
-        assert!(lines[0].1.starts_with("stability: 4 of 25 speeds identified, 0 s"));
+        assert!(lines[0]
+            .1
+            .starts_with("stability: 4 of 25 speeds identified, 0 s"));
         assert_eq!(
             lines[8].1,
             "stability: 25 speeds identified, 8 more engine runs for the critical speeds \

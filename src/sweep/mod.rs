@@ -1045,7 +1045,10 @@ pub fn cmd_merge(args: MergeArgs) -> anyhow::Result<i32> {
 
 /// Create `out` and lock it: exclusively for a whole sweep or a merge, shared (with this
 /// shard's part exclusive) for a shard.
-fn lock_output_folder(out: &Path, shard: Option<Shard>) -> anyhow::Result<crate::output::FolderLock> {
+fn lock_output_folder(
+    out: &Path,
+    shard: Option<Shard>,
+) -> anyhow::Result<crate::output::FolderLock> {
     use crate::output::{FolderLock, FolderUse};
     std::fs::create_dir_all(out)
         .map_err(|e| anyhow::anyhow!("--out {}: cannot create the folder: {e}", out.display()))?;

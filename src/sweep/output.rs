@@ -11,9 +11,9 @@
 //! Numbers are written with a fixed formatting ([`fmt_num`]); nothing depends on time,
 //! paths, the job count or the order in which cases finished.
 
-use anyhow::Context as _;
 use super::exec::{self, CaseRecord};
 use super::{plots, Settings};
+use anyhow::Context as _;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -423,7 +423,9 @@ pub fn finish(dirs: &[PathBuf], out: &Path) -> anyhow::Result<Written> {
                 (m.model.clone(), g[0].clone(), m.boundary.first().copied())
             })
             .collect();
-        set.add(picture(&p, &|t| plots::lines(&settings, &lines, &fell[0], t))?);
+        set.add(picture(&p, &|t| {
+            plots::lines(&settings, &lines, &fell[0], t)
+        })?);
     }
     let files: Vec<PathBuf> = set
         .commit()
