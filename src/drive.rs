@@ -270,6 +270,7 @@ pub fn engine(
     let sc = &scene.scene;
     let settings = EngineSettings {
         dt,
+        rapier_steps: sc.engine.rapier_steps,
         substeps: sc.engine.substeps,
         stabilization_iterations: sc.engine.stabilization_iterations,
         friction: sc.engine.friction,

@@ -443,6 +443,8 @@ fn draw_accuracy_cost(points: &[CostPoint], title: &str, path: &Path) -> Result<
         (lo / 1.5, hi * 1.5)
     };
     let (x0, x1) = span(&|p| p.cpu_per_second);
+    // Room on the right for the labels, which start at their markers.
+    let x1 = x1 * 3.0;
     let (y0, y1) = span(&|p| p.error_percent);
     let draw_err = |e: &dyn std::fmt::Display| PlotError::Drawing {
         path: path.display().to_string(),
@@ -476,23 +478,20 @@ fn draw_accuracy_cost(points: &[CostPoint], title: &str, path: &Path) -> Result<
         let colour = MARKER_COLOURS[i % MARKER_COLOURS.len()];
         let mut pts: Vec<&&CostPoint> = ok.iter().filter(|p| p.engine == *name).collect();
         pts.sort_by(|a, b| a.cpu_per_second.total_cmp(&b.cpu_per_second));
+        // Each marker with its label beside it, offset in pixels so the text clears the dot.
         chart
-            .draw_series(
-                pts.iter()
-                    .map(|p| Circle::new((p.cpu_per_second, p.error_percent), 6, colour.filled())),
-            )
+            .draw_series(pts.iter().map(|p| {
+                EmptyElement::at((p.cpu_per_second, p.error_percent))
+                    + Circle::new((0, 0), 6, colour.filled())
+                    + Text::new(
+                        p.label.clone(),
+                        (10, -7),
+                        (FONT, 14).into_font().color(&colour),
+                    )
+            }))
             .map_err(|e| draw_err(&e))?
             .label(*name)
             .legend(move |(x, y)| Circle::new((x + 10, y), 6, colour.filled()));
-        chart
-            .draw_series(pts.iter().map(|p| {
-                Text::new(
-                    format!(" {}", p.label),
-                    (p.cpu_per_second, p.error_percent),
-                    (FONT, 14).into_font().color(&colour),
-                )
-            }))
-            .map_err(|e| draw_err(&e))?;
     }
     chart
         .configure_series_labels()

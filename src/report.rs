@@ -693,9 +693,11 @@ pub fn to_trace(out: &RunOutput) -> RunTrace {
     }
     let mut settings = out.reductions.clone();
     settings.push_str(&format!(
-        "engine: dt = {} s, substeps = {}, friction = {}, tyre crown radius = {} m\n",
+        "engine: dt = {} s = {} rapier steps x {} substeps, contact {:?}, friction = {}, tyre crown radius = {} m\n",
         out.dt,
+        out.scene.scene.engine.rapier_steps,
         out.scene.scene.engine.substeps,
+        out.scene.scene.engine.contact,
         out.scene.scene.engine.friction,
         out.scene.scene.engine.tyre_crown_radius
     ));

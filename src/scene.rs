@@ -244,7 +244,11 @@ pub enum DriveSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineSpec {
-    /// Solver substeps per step.
+    /// rapier world steps per scene step `dt` (default 16; see
+    /// [`crate::engine::EngineSettings::rapier_steps`]).
+    #[serde(default = "default_rapier_steps")]
+    pub rapier_steps: usize,
+    /// Solver substeps per rapier step (default 1).
     #[serde(default = "default_substeps")]
     pub substeps: usize,
     /// Iterations of rapier's stabilization pass per substep (default 2; see
@@ -257,8 +261,8 @@ pub struct EngineSpec {
     /// Tyre crown radius, m (0 = knife edge).
     #[serde(default)]
     pub tyre_crown_radius: f64,
-    /// Tyre-ground contact compliance: `rapier` (rapier's default soft contact, 60 Hz) or
-    /// `step_tied` (stiffness tied to the step, rigid as dt -> 0; see
+    /// Tyre-ground contact compliance: `step_tied` (the default: stiffness tied to the rapier
+    /// step, rigid as it shrinks) or `rapier` (rapier's default soft contact, 60 Hz; see
     /// [`crate::engine::ContactSoftness`]).
     #[serde(default)]
     pub contact: ContactSpec,
@@ -271,9 +275,9 @@ pub struct EngineSpec {
 #[value(rename_all = "kebab-case")]
 pub enum ContactSpec {
     /// rapier's default soft contact.
-    #[default]
     Rapier,
     /// A stiffness tied to the step, rigid as dt -> 0 (`ContactSoftness::STEP_TIED`).
+    #[default]
     StepTied,
 }
 
@@ -292,7 +296,10 @@ fn default_stabilization_iterations() -> usize {
 }
 
 fn default_substeps() -> usize {
-    4
+    crate::engine::EngineSettings::default().substeps
+}
+fn default_rapier_steps() -> usize {
+    crate::engine::EngineSettings::default().rapier_steps
 }
 fn default_friction() -> f64 {
     1.0
@@ -301,7 +308,8 @@ fn default_friction() -> f64 {
 impl Default for EngineSpec {
     fn default() -> Self {
         EngineSpec {
-            substeps: 4,
+            rapier_steps: default_rapier_steps(),
+            substeps: default_substeps(),
             stabilization_iterations: default_stabilization_iterations(),
             friction: 1.0,
             tyre_crown_radius: 0.0,
@@ -1196,6 +1204,13 @@ fn validate(s: &LoadedScene) -> Result<(), SceneError> {
     let e = &sc.engine;
     if e.substeps == 0 || e.substeps > 64 {
         return Err(s.invalid("engine.substeps", e.substeps, "1 to 64 substeps"));
+    }
+    if e.rapier_steps == 0 || e.rapier_steps > 1000 {
+        return Err(s.invalid(
+            "engine.rapier_steps",
+            e.rapier_steps,
+            "1 to 1000 rapier steps per dt",
+        ));
     }
     if e.stabilization_iterations == 0 || e.stabilization_iterations > 100 {
         return Err(s.invalid(

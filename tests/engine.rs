@@ -127,7 +127,7 @@ fn against_whipple(eigs: &[(f64, f64)], speed: f64) -> Vec<(Pair, Pair, Pair)> {
 fn tms_preset_is_unsupported_and_names_the_field() {
     let r = Engine::new(
         &presets::tms(),
-        &EngineSettings::default(),
+        &EngineSettings::fast(),
         &InitialState::default(),
     );
     match r {
@@ -146,7 +146,7 @@ fn standing_bicycle_falls_like_the_exact_pendulum() {
     let b = presets::benchmark();
     let mp = b.mass_properties();
     let (j, mgh) = (mp.txx, mp.total_mass * b.gravity * mp.height());
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     let phi0 = 5f64.to_radians();
     let init = InitialState {
         roll: phi0,
@@ -192,7 +192,7 @@ fn standing_bicycle_falls_like_the_exact_pendulum() {
 
 #[test]
 fn weave_grows_at_3_m_s_with_the_linear_weave_eigenvalue() {
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     let h = run(kick(3.0), s, 1.5, SteerInput::Free);
     let eigs = fitted_eigenvalues(&h, 10, s.dt);
     let (re, im) = weave(&eigs);
@@ -229,7 +229,7 @@ fn weave_grows_at_3_m_s_with_the_linear_weave_eigenvalue() {
 
 #[test]
 fn lean_decays_at_5_m_s_and_lateral_slip_is_small() {
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     let h = run(kick(5.0), s, 6.0, SteerInput::Free);
     let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
     let (re, im) = weave(&eigs);
@@ -278,7 +278,7 @@ fn lean_decays_at_5_m_s_and_lateral_slip_is_small() {
 
 #[test]
 fn capsize_grows_slowly_at_7_m_s() {
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     let h = run(kick(7.0), s, 8.0, SteerInput::Free);
     // After the weave (-2.14 1/s) has died out the roll is the capsize mode: fit its rate.
     let (t1, t2) = (4.0, 8.0);
@@ -311,7 +311,7 @@ fn capsize_grows_slowly_at_7_m_s() {
 /// and solver noise stay far below this motion; at the end the wheels carry the static loads.
 #[test]
 fn a_tiny_kick_decays_with_the_linear_modes_and_the_wheels_carry_the_static_loads() {
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     let init = InitialState {
         speed: 5.0,
         roll_rate: 1e-4,
@@ -367,7 +367,7 @@ fn a_tiny_kick_decays_with_the_linear_modes_and_the_wheels_carry_the_static_load
 
 #[test]
 fn free_rolling_conserves_energy() {
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     let h = run(kick(5.0), s, 60.5, SteerInput::Free);
     // The first 0.5 s settles the tyres into rapier's compliant contact (about 0.09 mm, 0.08 J
     // of potential energy): measure the drift over the full simulated minute after it.
@@ -413,7 +413,7 @@ fn track_sine(servo: SteerServo) -> (f64, f64, Vec<f64>) {
     let s = EngineSettings {
         drive: Drive::ConstantRearWheelSpeed,
         steer_servo: servo,
-        ..Default::default()
+        ..EngineSettings::fast()
     };
     let b = presets::benchmark();
     let init = InitialState {
@@ -535,7 +535,7 @@ fn measured_steer_torque_is_the_applied_torque() {
     let worst_error = |dt: f64, applied: f64| {
         let s = EngineSettings {
             dt,
-            ..Default::default()
+            ..EngineSettings::fast()
         };
         let mut e = Engine::new(&b, &s, &kick(5.0)).expect("engine");
         e.set_steer(SteerInput::Torque(applied));
@@ -567,7 +567,7 @@ fn measured_steer_torque_is_the_applied_torque() {
 #[test]
 fn absurd_steer_torque_stops_with_a_non_finite_error() {
     let b = presets::benchmark();
-    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    let mut e = Engine::new(&b, &EngineSettings::fast(), &kick(5.0)).expect("engine");
     e.set_steer(SteerInput::Torque(1e12));
     let mut result = Ok(());
     for _ in 0..10_000 {
@@ -587,7 +587,7 @@ fn absurd_steer_torque_stops_with_a_non_finite_error() {
         other => panic!("expected NonFinite, got {other:?}"),
     }
     // A non-finite input is caught too.
-    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    let mut e = Engine::new(&b, &EngineSettings::fast(), &kick(5.0)).expect("engine");
     e.set_steer(SteerInput::Torque(f64::NAN));
     assert!(matches!(e.step(), Err(EngineError::NonFinite { .. })));
 }
@@ -609,7 +609,7 @@ fn initial_state_rolls_without_slip_and_matches_the_geometry() {
         let s = EngineSettings {
             tyre_crown_radius: crown,
             settle_contacts: false,
-            ..Default::default()
+            ..EngineSettings::fast()
         };
         let e = Engine::new(&b, &s, &init).expect("engine");
         let st = e.state();
@@ -664,7 +664,7 @@ fn initial_state_rolls_without_slip_and_matches_the_geometry() {
 fn toroidal_tyre_rolls_and_stays_self_stable_at_5_m_s() {
     let s = EngineSettings {
         tyre_crown_radius: 0.02,
-        ..Default::default()
+        ..EngineSettings::fast()
     };
     let h = run(kick(5.0), s, 6.0, SteerInput::Free);
     let eigs = fitted_eigenvalues(&h[..3000], 10, s.dt);
@@ -690,7 +690,7 @@ fn weave_error_falls_with_the_substeps_and_halves_with_the_step() {
         let s = EngineSettings {
             dt,
             substeps: sub,
-            ..Default::default()
+            ..EngineSettings::fast()
         };
         let t0 = std::time::Instant::now();
         let h3 = run(kick(3.0), s, 1.5, SteerInput::Free);
@@ -743,19 +743,19 @@ fn bad_settings_are_rejected() {
     for s in [
         EngineSettings {
             dt: 0.0,
-            ..Default::default()
+            ..EngineSettings::fast()
         },
         EngineSettings {
             substeps: 0,
-            ..Default::default()
+            ..EngineSettings::fast()
         },
         EngineSettings {
             friction: f64::NAN,
-            ..Default::default()
+            ..EngineSettings::fast()
         },
         EngineSettings {
             tyre_crown_radius: 0.5,
-            ..Default::default()
+            ..EngineSettings::fast()
         },
     ] {
         assert!(matches!(
@@ -767,14 +767,14 @@ fn bad_settings_are_rejected() {
         roll: f64::INFINITY,
         ..Default::default()
     };
-    assert!(Engine::new(&b, &EngineSettings::default(), &bad).is_err());
+    assert!(Engine::new(&b, &EngineSettings::fast(), &bad).is_err());
 }
 
 #[test]
 fn huang_preset_runs() {
     // Vertical steer axis, zero trail, light wheels: not self-stable, but it must simulate.
     let b = presets::huang();
-    let mut e = Engine::new(&b, &EngineSettings::default(), &kick(5.0)).expect("engine");
+    let mut e = Engine::new(&b, &EngineSettings::fast(), &kick(5.0)).expect("engine");
     for _ in 0..1000 {
         e.step().expect("step");
     }
@@ -801,7 +801,7 @@ fn the_two_mass_skate_lifts_its_rear_wheel_and_tips_over_the_front_one() {
     let b = bikecheck::scene::resolve_bicycle_spec("scene:tms").unwrap();
     let s = EngineSettings {
         settle_contacts: false,
-        ..Default::default()
+        ..EngineSettings::fast()
     };
     let init = InitialState {
         speed: 3.5,
@@ -848,7 +848,7 @@ fn the_two_mass_skate_lifts_its_rear_wheel_and_tips_over_the_front_one() {
         .check("the tms pitch deficit at 40 ms (%)", -100.0 * err);
     // The default settling finds no two-contact equilibrium to settle into and starts the
     // bicycle as built: exactly the unsettled start (it once tipped it 0.15 rad before t = 0).
-    let settled = Engine::new(&b, &EngineSettings::default(), &init).expect("engine");
+    let settled = Engine::new(&b, &EngineSettings::fast(), &init).expect("engine");
     let unsettled = Engine::new(&b, &s, &init).expect("engine");
     eprintln!(
         "tms with the contacts settled: pitch {:.4} rad at t = 0",
@@ -874,7 +874,7 @@ fn bisect(mut lo: f64, mut hi: f64, iters: usize, f: impl Fn(f64) -> f64) -> f64
 
 #[test]
 fn weave_and_capsize_speeds_match_meijaard() {
-    let s = EngineSettings::default();
+    let s = EngineSettings::fast();
     // Weave speed: where the fitted weave pair's real part crosses zero.
     let weave_re = |v: f64| {
         let h = run(kick(v), s, 3.0, SteerInput::Free);
@@ -925,7 +925,7 @@ fn the_reported_energy_at_t0_is_the_exact_energy_of_the_initial_state() {
             &b,
             &EngineSettings {
                 settle_contacts: false,
-                ..Default::default()
+                ..EngineSettings::fast()
             },
             &InitialState {
                 speed: 5.0,
@@ -972,7 +972,7 @@ fn the_start_is_in_contact_equilibrium() {
     let first_step = |settle: bool| {
         let s = EngineSettings {
             settle_contacts: settle,
-            ..Default::default()
+            ..EngineSettings::fast()
         };
         let init = InitialState {
             speed: 5.0,
@@ -1006,7 +1006,7 @@ fn the_start_is_in_contact_equilibrium() {
     let drift = |settle: bool| {
         let s = EngineSettings {
             settle_contacts: settle,
-            ..Default::default()
+            ..EngineSettings::fast()
         };
         let h = run(kick(5.0), s, 5.0, SteerInput::Free);
         let e0 = h[0].energy;
@@ -1068,7 +1068,7 @@ fn the_step_tied_contact_keeps_contact_in_long_runs() {
         let s = EngineSettings {
             contact: ContactSoftness::STEP_TIED,
             stabilization_iterations,
-            ..Default::default()
+            ..EngineSettings::fast()
         };
         let init = InitialState {
             speed: 6.0,
@@ -1088,7 +1088,7 @@ fn the_step_tied_contact_keeps_contact_in_long_runs() {
         (min_normal, max_slip)
     };
     let (n1, slip1) = stats(1);
-    let (n2, slip2) = stats(EngineSettings::default().stabilization_iterations);
+    let (n2, slip2) = stats(EngineSettings::fast().stabilization_iterations);
     eprintln!(
         "step-tied contact, 6 m/s, 0.5 rad/s kick, 10 s: smallest normal force {n1:.1} N and largest lateral slip {slip1:.3} m/s with 1 stabilization iteration; {n2:.1} N and {slip2:.4} m/s with the default"
     );

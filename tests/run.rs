@@ -581,17 +581,35 @@ fn scene_rules_for_steps_models_and_the_log_interval() {
         e.contains("models.run") && e.contains("at most once"),
         "{e}"
     );
-    // The engine's contact compliance is a scene choice, rapier's by default.
-    use bikecheck::engine::ContactSoftness;
+    // The engine's contact compliance and rapier steps are scene choices, by default the
+    // engine's defaults (step-tied contact, 16 rapier steps of 1 substep per dt).
+    use bikecheck::engine::{ContactSoftness, EngineSettings};
     let s = parse(base).unwrap();
+    let d = EngineSettings::default();
+    assert_eq!(s.scene.engine.contact.softness(), d.contact);
+    assert_eq!(d.contact, ContactSoftness::STEP_TIED);
+    assert_eq!(
+        (s.scene.engine.rapier_steps, s.scene.engine.substeps),
+        (d.rapier_steps, d.substeps)
+    );
+    let s = parse(&format!(
+        "{base}\n[engine]\ncontact = \"rapier\"\nrapier_steps = 1\nsubsteps = 4\n"
+    ))
+    .unwrap();
     assert_eq!(
         s.scene.engine.contact.softness(),
         ContactSoftness::RapierDefault
     );
-    let s = parse(&format!("{base}\n[engine]\ncontact = \"step_tied\"\n")).unwrap();
     assert_eq!(
-        s.scene.engine.contact.softness(),
-        ContactSoftness::STEP_TIED
+        (s.scene.engine.rapier_steps, s.scene.engine.substeps),
+        (1, 4)
+    );
+    let e = parse(&format!("{base}\n[engine]\nrapier_steps = 0\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("engine.rapier_steps") && e.contains("1 to 1000"),
+        "{e}"
     );
     let e = parse(&format!("{base}\n[engine]\ncontact = \"stiff\"\n"))
         .unwrap_err()
@@ -699,8 +717,9 @@ fn the_engines_own_error_and_the_small_angle_error_are_told_apart() {
         .unwrap()
         .metrics["roll"]
         .relative_rms;
-    // With rapier's single stabilization iteration the same kicked run is 19.1 % off (26.0 %,
-    // as measured independently, when the contacts were not settled at t = 0 either).
+    // With rapier's single stabilization iteration the same kicked run is 2.78 % off (with
+    // the fast engine's single 1 ms step and rapier's contact 19.1 %, and 26.0 % when the
+    // contacts were not settled at t = 0 either).
     let old = run(benchmark_scene(
         "roll_rate = 0.5",
         10.0,
@@ -712,10 +731,10 @@ fn the_engines_own_error_and_the_small_angle_error_are_told_apart() {
         100.0 * engine, 100.0 * engine_old, 100.0 * linear, 100.0 * engine_l, 100.0 * linear_l
     );
     for (got, want) in [
-        (engine, 0.0107),
-        (engine_old, 0.191),
+        (engine, 0.0024),
+        (engine_old, 0.0278),
         (linear, 0.107),
-        (engine_l, 0.0086),
+        (engine_l, 0.0019),
         (linear_l, 0.59),
     ] {
         assert!((got - want).abs() < 0.03 * want, "{got} vs {want}");

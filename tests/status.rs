@@ -277,7 +277,12 @@ fn an_engine_blow_up_is_a_divergence_and_a_fall_is_a_fall() {
     assert!(e["fell_at"].is_null(), "{e}");
     assert!(e["time_reached"].as_f64().unwrap() < 1.0, "{e}");
     let msg = e["message"].as_str().unwrap();
-    assert!(msg.contains("diverged") && msg.contains("slip"), "{msg}");
+    // The blow-up shows first as a tyre's slip or the forward speed, whichever passes the
+    // bound (10 x the initial speed + 10 m/s) in the first step.
+    assert!(
+        msg.contains("diverged") && (msg.contains("slip") || msg.contains("speed")),
+        "{msg}"
+    );
 
     // The benchmark bicycle at 1 m/s (far below its weave speed) released at 0.1 rad falls:
     // a real fall, at speeds a bicycle has.

@@ -151,6 +151,13 @@ pub(crate) fn check_settings(b: &Bicycle, s: &EngineSettings) -> Result<(), Engi
     if s.substeps == 0 || s.substeps > 1000 {
         return Err(bad("substeps", s.substeps as f64, "1 to 1000 substeps"));
     }
+    if s.rapier_steps == 0 || s.rapier_steps > 1000 {
+        return Err(bad(
+            "rapier_steps",
+            s.rapier_steps as f64,
+            "1 to 1000 rapier steps per engine step",
+        ));
+    }
     if s.stabilization_iterations == 0 || s.stabilization_iterations > 100 {
         return Err(bad(
             "stabilization_iterations",
@@ -438,13 +445,13 @@ pub(crate) fn build(
     let mut world = PhysicsWorld::new();
     world.gravity = rapier3d_f64::math::Vector::new(0.0, 0.0, -b.gravity);
     let ip = &mut world.integration_parameters;
-    ip.dt = s.dt;
+    ip.dt = s.rapier_dt();
     ip.num_solver_iterations = s.substeps;
     // CCD is for fast thin bodies; here it would only add cost.
     ip.max_ccd_substeps = 0;
     // Recycling would reuse stale contact points (hook pairs are never recycled anyway).
     ip.contact_recycling = false;
-    if let Some((hz, zeta)) = s.contact.spring(s.dt) {
+    if let Some((hz, zeta)) = s.contact.spring(s.rapier_dt()) {
         // The ground is fixed: rapier uses the static softness for these contacts.
         ip.static_contact_softness = rapier3d_f64::dynamics::SpringCoefficients::new(hz, zeta);
         ip.contact_softness = ip.static_contact_softness;
@@ -770,7 +777,7 @@ mod impulse_experiment {
 
     fn impulse_roll_history(init: &InitialState, steps: usize) -> (Vec<(f64, f64)>, f64, f64) {
         let b = presets::benchmark();
-        let s = EngineSettings::default();
+        let s = EngineSettings::fast();
         let geo = FrameGeometry::of(&b);
         let tyres = [
             Tyre {

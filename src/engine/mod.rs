@@ -41,8 +41,19 @@ pub struct EngineSettings {
     /// Time step of one [`Engine::step`], s (default 1e-3: 240 Hz is too coarse for
     /// quantitative work; the error shrinks about in proportion to dt).
     pub dt: f64,
-    /// rapier solver substeps per step (default 4).
+    /// rapier solver substeps per rapier step (default 1; rapier's `num_solver_iterations`).
     pub substeps: usize,
+    /// rapier world steps per engine step, each of `dt / rapier_steps` s (default 16: a
+    /// rapier step of 62.5 us at dt = 1 ms).
+    ///
+    /// The engine's error is first order in rapier's step, and at rapier's step the contact
+    /// geometry is recomputed (substeps keep it fixed over the step), so the accuracy comes
+    /// from here: measured against the exact nonlinear Whipple model (benchmark bicycle, 0.5
+    /// rad/s roll-rate kick, free steer, 10 s, step-tied contact, 1 substep) the roll error at
+    /// 3.5-7 m/s is at most 0.9 % with 16, against 8.4 % at 3.5 m/s for one 1 ms step of 4
+    /// substeps with rapier's contact. The inputs (steer, drive) are held over the engine
+    /// step; the contact stiffness of [`ContactSoftness::StepTied`] is tied to the rapier step.
+    pub rapier_steps: usize,
     /// Iterations of rapier's stabilization (relax) pass per substep (rapier's
     /// `num_internal_stabilization_iterations`; rapier's default is 1, bikecheck's 2).
     ///
@@ -87,16 +98,37 @@ pub enum SteerServo {
     Kinematic,
 }
 
+impl EngineSettings {
+    /// The quick engine: one rapier step of dt = 1 ms with 4 substeps and rapier's own soft
+    /// contact, about 6 times cheaper than the default and 0.2-8 % off the exact model in roll
+    /// (8.4 % at 3.5 m/s, 1.07 % at 5 m/s; README, "The engine's own error"). The settings of
+    /// bikecheck before the default became [`EngineSettings::default`]'s.
+    pub fn fast() -> Self {
+        EngineSettings {
+            substeps: 4,
+            rapier_steps: 1,
+            contact: ContactSoftness::RapierDefault,
+            ..EngineSettings::default()
+        }
+    }
+
+    /// One rapier step, s: `dt / rapier_steps`.
+    pub fn rapier_dt(&self) -> f64 {
+        self.dt / self.rapier_steps as f64
+    }
+}
+
 impl Default for EngineSettings {
     fn default() -> Self {
         EngineSettings {
             dt: 1e-3,
-            substeps: 4,
+            substeps: 1,
+            rapier_steps: 16,
             stabilization_iterations: 2,
             settle_contacts: true,
             friction: 1.0,
             tyre_crown_radius: 0.0,
-            contact: ContactSoftness::RapierDefault,
+            contact: ContactSoftness::STEP_TIED,
             drive: Drive::Free,
             steer_servo: SteerServo::Implicit,
         }
@@ -447,6 +479,8 @@ pub struct Engine {
     time: f64,
     steer_torque: f64,
     drive_torque: f64,
+    /// Ground impulses on the rear and front tyre over the last engine step, N s (world).
+    ground_impulse: Option<[Vector3<f64>; 2]>,
     /// The last state that was finite.
     last: EngineState,
     /// Set once the simulation diverged: every further step returns it.
@@ -504,6 +538,7 @@ impl Engine {
             time: 0.0,
             steer_torque: 0.0,
             drive_torque: 0.0,
+            ground_impulse: None,
             last: EngineState::default(),
             failed: None,
             parameter_cause: parameter_cause(b),
@@ -519,7 +554,7 @@ impl Engine {
         self.steer_input = input;
     }
 
-    /// Advance one step of `dt` (with the substeps).
+    /// Advance one step of `dt` (`rapier_steps` rapier steps, each with its substeps).
     ///
     /// Errors: [`EngineError::NonFinite`] when the state diverges (non-finite inputs
     /// included); the engine then stays stopped and returns the same error.
@@ -527,31 +562,39 @@ impl Engine {
         if let Some(e) = &self.failed {
             return Err(e.clone());
         }
-        if let Err(bad) = self.apply_controls() {
-            return Err(self.fail(bad));
-        }
         let before = measure::body_states(&self.scene).map(|s| {
             (
                 measure::steer_balance(&self.scene, &s),
                 measure::drive_balance(&self.scene, &s),
             )
         });
-        self.scene.world.step_with_events(&self.scene.hook, &());
+        let n = self.settings.rapier_steps;
+        let h = self.settings.rapier_dt();
+        let mut impulse = [Vector3::zeros(); 2];
+        for k in 0..n {
+            if let Err(bad) = self.apply_controls((n - k) as f64 * h) {
+                return Err(self.fail(bad));
+            }
+            self.scene.world.step_with_events(&self.scene.hook, &());
+            if !self.scene.world.quarantine().is_empty() {
+                self.time = (self.steps as f64 + (k + 1) as f64 / n as f64) * self.settings.dt;
+                return Err(self.fail("a body's pose or velocity (rapier quarantined it)".into()));
+            }
+            for (j, i) in impulse.iter_mut().enumerate() {
+                *i += measure::ground_force(&self.scene, self.scene.tyres[j], h) * h;
+            }
+        }
         self.steps += 1;
         self.time = self.steps as f64 * self.settings.dt;
-        if !self.scene.world.quarantine().is_empty() {
-            return Err(self.fail("a body's pose or velocity (rapier quarantined it)".into()));
-        }
+        self.ground_impulse = Some(impulse);
         if let (Some((steer0, drive0)), Some(s)) = (before, measure::body_states(&self.scene)) {
             let dt = self.settings.dt;
-            let impulse =
-                |k: usize| measure::ground_force(&self.scene, self.scene.tyres[k], dt) * dt;
             let steer1 = measure::steer_balance(&self.scene, &s);
             let drive1 = measure::drive_balance(&self.scene, &s);
             // The balance gives the torque about the upward axis; public steer torque is
             // positive to the right, about the downward axis.
-            self.steer_torque = -measure::motor_torque(&steer0, &steer1, &impulse(1), dt);
-            self.drive_torque = measure::motor_torque(&drive0, &drive1, &impulse(0), dt);
+            self.steer_torque = -measure::motor_torque(&steer0, &steer1, &impulse[1], dt);
+            self.drive_torque = measure::motor_torque(&drive0, &drive1, &impulse[0], dt);
         }
         match self.measure() {
             Ok(state) => {
@@ -621,7 +664,9 @@ impl Engine {
     }
 
     /// Write the steer and drive inputs into rapier: joint spring/damping and torque pairs.
-    fn apply_controls(&mut self) -> Result<(), String> {
+    /// `remaining` (s) is the time left to the end of the engine step, over which the
+    /// kinematic steer servo reaches its target.
+    fn apply_controls(&mut self, remaining: f64) -> Result<(), String> {
         let s = measure::body_states(&self.scene).ok_or("multibody missing")?;
         let e = self.steer_axis_world(&s);
         let axle = s[REAR_FRAME].pose.rotation * Vector3::y();
@@ -646,7 +691,7 @@ impl Engine {
                     return Err(format!("steer angle input {angle}, rate {rate}"));
                 }
                 if self.settings.steer_servo == SteerServo::Kinematic {
-                    kinematic_rate = Some((-angle - q_steer) / self.settings.dt);
+                    kinematic_rate = Some((-angle - q_steer) / remaining);
                     (0.0, 0.0, 0.0, 0.0)
                 } else {
                     (k, c, -angle, c * -rate)
@@ -765,12 +810,16 @@ impl Engine {
             .map(|l| l.joint.coords()[3]);
         let q_steer = q_steer.ok_or_else(|| missing("steer link"))?;
         let qd = mb.generalized_velocity();
-        let dt = self.settings.dt;
         let tyre_info = |k: usize, wheel: usize, contact: &Point3<f64>| {
             let axle = s[wheel].pose.rotation * Vector3::y();
             let (right, fwd) = measure::wheel_ground_axes(&axle);
             let slip = s[wheel].velocity_at(contact);
-            let f = measure::ground_force(scene, scene.tyres[k], dt);
+            // The mean force over the engine step (the impulses of its rapier steps over dt);
+            // before the first step, that of the settling's last rapier step.
+            let f = match self.ground_impulse {
+                Some(i) => i[k] / self.settings.dt,
+                None => measure::ground_force(scene, scene.tyres[k], self.settings.rapier_dt()),
+            };
             (
                 [slip.dot(&right), slip.dot(&fwd)],
                 f.z,

@@ -274,6 +274,8 @@ pub fn identify_at(
         stabilization_iterations: st.stabilization_iterations,
         contact: st.contact,
         drive: Drive::Free,
+        // One rapier step per engine step: the study's dt is rapier's step.
+        rapier_steps: 1,
         ..Default::default()
     };
     let init = InitialState {
