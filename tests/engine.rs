@@ -969,10 +969,10 @@ fn the_start_is_in_contact_equilibrium() {
         rear: RearDrive::Free,
     };
     let dt = 0.001;
-    let first_step = |settle: bool| {
+    let first_step_with = |base: EngineSettings, settle: bool| {
         let s = EngineSettings {
             settle_contacts: settle,
-            ..EngineSettings::fast()
+            ..base
         };
         let init = InitialState {
             speed: 5.0,
@@ -1003,10 +1003,11 @@ fn the_start_is_in_contact_equilibrium() {
         ];
         (got / exact - 1.0, normal)
     };
-    let drift = |settle: bool| {
+    let first_step = |settle: bool| first_step_with(EngineSettings::fast(), settle);
+    let drift_with = |base: EngineSettings, settle: bool| {
         let s = EngineSettings {
             settle_contacts: settle,
-            ..EngineSettings::fast()
+            ..base
         };
         let h = run(kick(5.0), s, 5.0, SteerInput::Free);
         let e0 = h[0].energy;
@@ -1014,6 +1015,7 @@ fn the_start_is_in_contact_equilibrium() {
             .map(|s| (s.energy - e0).abs() / e0)
             .fold(0.0, f64::max)
     };
+    let drift = |settle: bool| drift_with(EngineSettings::fast(), settle);
     let (acc, normal) = first_step(true);
     let (acc_raw, normal_raw) = first_step(false);
     let (d, d_raw) = (drift(true), drift(false));
@@ -1056,6 +1058,28 @@ fn the_start_is_in_contact_equilibrium() {
     );
     readme::figure(&text, "energy drift of a 5 s self-stable run")
         .check("the settled 5 s run's energy drift", d);
+    // The default engine (16 rapier steps of 62.5 us, step-tied contact): the goal is
+    // a first step within 1 % of the exact model and a 5 s drift below 1e-6.
+    let (acc_d, normal_d) = first_step_with(EngineSettings::default(), true);
+    let d_default = drift_with(EngineSettings::default(), true);
+    eprintln!(
+        "default engine: first-step roll acceleration {:+.4} %, normal forces {:+.4} / {:+.4} %; 5 s energy drift {d_default:.2e}",
+        100.0 * acc_d,
+        100.0 * normal_d[0],
+        100.0 * normal_d[1]
+    );
+    assert!(acc_d.abs() < 0.01 && normal_d[0].abs() < 0.01 && normal_d[1].abs() < 0.01);
+    assert!(d_default < 1e-6, "{d_default:e}");
+    let q = readme::after(&text, "At the default the first step is within", 3);
+    q[0].check(
+        "the default's first-step roll acceleration error (%)",
+        100.0 * acc_d.abs(),
+    );
+    q[1].check(
+        "the default's first-step normal force error (%)",
+        100.0 * normal_d[0].abs().max(normal_d[1].abs()),
+    );
+    q[2].check("the default's 5 s energy drift", d_default);
 }
 
 #[test]
