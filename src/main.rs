@@ -396,7 +396,7 @@ fn cmd_stability(a: bikecheck::stability::StabilityArgs) -> Result<()> {
             "stability: identifying the engine's eigenvalues at {} speeds at dt = {} s, then root finding for the critical speeds{} (about 30 s for the default 25 speeds on 2 cores; the table comes at the end)",
             speeds.len(),
             a.dt,
-            if a.dt_study { ", then the dt study" } else { "" }
+            if a.runs_dt_study() { ", then the dt study" } else { "" }
         );
     }
     bikecheck::stability::run_command(a)

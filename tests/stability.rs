@@ -170,6 +170,7 @@ fn json_has_exactly_the_issue_keys() {
         "--json",
         "--window",
         "2",
+        "--no-dt-study",
     ]);
     let rep = bikecheck::stability::cli::study(&args, &|| {}).expect("study");
     let j = rep.to_json();
@@ -183,8 +184,16 @@ fn json_has_exactly_the_issue_keys() {
         ["bicycle", "dt", "dt_study", "engine", "speeds", "theory"]
     );
     assert_eq!(keys(&j["theory"]), ["capsize_speed", "weave_speed"]);
-    assert_eq!(keys(&j["engine"]), ["capsize_speed", "weave_speed"]);
-    assert!(j["dt_study"].is_null());
+    assert_eq!(
+        keys(&j["engine"]),
+        [
+            "capsize_speed",
+            "capsize_speed_extrapolated",
+            "weave_speed",
+            "weave_speed_extrapolated"
+        ]
+    );
+    assert!(j["dt_study"].is_null() && j["engine"]["weave_speed_extrapolated"].is_null());
     let row = &j["speeds"][0];
     assert_eq!(
         keys(row),
@@ -258,9 +267,9 @@ fn engine_critical_speeds_converge_to_the_benchmark_at_first_order() {
 #[test]
 fn a_piped_study_says_how_far_it_is() {
     // stderr is a pipe here, as in a batch job or `2>log`: no bar, plain lines. 2 and 2.5 m/s
-    // bracket neither critical speed, so the study is its two grid runs.
+    // bracket neither critical speed, so without the dt study the study is its two grid runs.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_bikecheck"))
-        .args(["stability", "--speeds", "2:2.5:0.5"])
+        .args(["stability", "--speeds", "2:2.5:0.5", "--no-dt-study"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -281,7 +290,7 @@ fn a_piped_study_says_how_far_it_is() {
 }
 
 /// `bikecheck stability` at its default step, on a grid of 6 speeds instead of the default
-/// 25 (18 s instead of 27 s on 2 cores): the critical speeds are the same, the root finding
+/// 25 (fewer runs, same result): the critical speeds are the same, the root finding
 /// refining each to 1e-5 m/s from whichever grid pair brackets it, and 5 m/s is on both
 /// grids. It holds the README's figures for the default study and checks the recording.
 #[test]
@@ -348,6 +357,27 @@ fn the_default_study_holds_the_readme_figures_and_its_recording_decodes() {
         100.0 * weave_im,
     );
     q[12].check("the capsize eigenvalue error at 5 m/s (1/s)", capsize);
+    // The study's result: the critical speeds extrapolated to dt -> 0 from dt and 2 dt.
+    let (wx, cx) = (
+        j["engine"]["weave_speed_extrapolated"].as_f64().unwrap(),
+        j["engine"]["capsize_speed_extrapolated"].as_f64().unwrap(),
+    );
+    eprintln!(
+        "extrapolated: weave {wx:.6} ({:+.4} %), capsize {cx:.6} ({:+.4} %)",
+        100.0 * (wx - WEAVE) / WEAVE,
+        100.0 * (cx - CAPSIZE) / CAPSIZE
+    );
+    let q = readme::after(
+        &readme::text(),
+        "extrapolates them to dt -> 0 at first order:",
+        4,
+    );
+    q[0].check("the extrapolated weave speed", wx);
+    q[1].check("its error (%)", 100.0 * (wx - WEAVE) / WEAVE);
+    q[2].check("the extrapolated capsize speed", cx);
+    q[3].check("its error (%)", 100.0 * (cx - CAPSIZE) / CAPSIZE);
+    // The issue's goal, apart from the README's digits: both within 0.05 %.
+    assert!(((wx - WEAVE) / WEAVE).abs() < 5e-4 && ((cx - CAPSIZE) / CAPSIZE).abs() < 5e-4);
     let contents = bikecheck::record::read_rrd(&rrd).unwrap();
     // Speed is no timeline (a duration timeline showed 4.25 m/s as "+4.25s"): the plots are
     // 2D views whose x axis is speed, labelled in m/s.

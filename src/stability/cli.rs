@@ -27,14 +27,20 @@ pub struct StabilityArgs {
     /// Initial speeds START:STOP:STEP in m/s (inclusive).
     #[arg(long, default_value = "2:8:0.25")]
     pub speeds: String,
-    /// Engine time step, s. The default, 0.2 ms, puts the benchmark's weave and capsize speeds
-    /// within 0.05 % of the theory (+0.034 % and +0.037 % measured) in under 30 s on 2 cores;
-    /// the errors about halve with each halving of dt (see --dt-study).
+    /// Engine time step, s. The engine's errors are first order in dt (at the default 0.25 ms
+    /// the benchmark's weave and capsize speeds come out +0.042 % and +0.046 % high); the dt
+    /// study, on by default, repeats the critical speeds at 2 dt and 4 dt and extrapolates
+    /// them to dt -> 0, within 0.002 % of the theory for the benchmark and 0.012 % for the
+    /// measured bicycles tried, in under 30 s on 2 cores.
     #[arg(long, default_value_t = StudySettings::default().dt, value_name = "S")]
     pub dt: f64,
-    /// rapier solver substeps per engine step.
+    /// rapier solver substeps per rapier step.
     #[arg(long, default_value_t = StudySettings::default().substeps)]
     pub substeps: usize,
+    /// rapier steps per engine step of --dt (the contact's step-tied stiffness follows the
+    /// rapier step, dt / rapier-steps).
+    #[arg(long, default_value_t = StudySettings::default().rapier_steps, value_name = "N")]
+    pub rapier_steps: usize,
     /// Iterations of rapier's stabilization (relax) pass per substep; rapier's own default is
     /// 1, which leaves the tyres creeping sideways (see the README).
     #[arg(long, default_value_t = StudySettings::default().stabilization_iterations, value_name = "N")]
@@ -54,9 +60,15 @@ pub struct StabilityArgs {
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
     /// Repeat the critical speeds and the eigenvalues at --reference-speed at 4 dt, 2 dt and
-    /// dt, with Richardson extrapolation to dt -> 0 and the observed order.
-    #[arg(long)]
+    /// dt, with Richardson extrapolation to dt -> 0 and the observed order (the default: the
+    /// engine's error is first order in dt, and the extrapolated critical speeds are the
+    /// study's result; this flag is kept for old command lines).
+    #[arg(long, conflicts_with = "no_dt_study")]
     pub dt_study: bool,
+    /// Skip the dt study: the critical speeds at dt only (about a third faster, and about ten
+    /// times further from the engine's dt -> 0 limit).
+    #[arg(long)]
+    pub no_dt_study: bool,
     /// Speed of the dt study's eigenvalues, m/s.
     #[arg(long, default_value_t = 5.0, value_name = "M/S")]
     pub reference_speed: f64,
@@ -78,6 +90,13 @@ pub struct StabilityArgs {
     /// Recurrence order per channel (2 gives the four eigenvalues).
     #[arg(long, default_value_t = StudySettings::default().order)]
     pub order: usize,
+}
+
+impl StabilityArgs {
+    /// Whether the dt study runs (the default; `--no-dt-study` skips it).
+    pub fn runs_dt_study(&self) -> bool {
+        !self.no_dt_study
+    }
 }
 
 /// Parse `START:STOP:STEP` (m/s, inclusive, STEP > 0, START > 0).
@@ -226,6 +245,7 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
     let st = StudySettings {
         dt: args.dt,
         substeps: args.substeps,
+        rapier_steps: args.rapier_steps,
         stabilization_iterations: args.stabilization_iterations,
         contact: args.contact.softness(),
         kick: args.kick,
@@ -237,7 +257,7 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
         ..Default::default()
     };
     st.validate()?;
-    if args.dt_study {
+    if args.runs_dt_study() {
         // The study's coarsest step must be valid too: say so now, not after the main sweep.
         let coarsest = DT_STUDY_FACTORS.iter().fold(1.0_f64, |a, f| a.max(*f)) * st.dt;
         StudySettings { dt: coarsest, ..st }
@@ -250,7 +270,7 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
                 )
             })?;
     }
-    if args.dt_study && !(args.reference_speed.is_finite() && args.reference_speed > 0.0) {
+    if args.runs_dt_study() && !(args.reference_speed.is_finite() && args.reference_speed > 0.0) {
         bail!(
             "--reference-speed {}: expected a positive speed in m/s",
             args.reference_speed
@@ -314,7 +334,7 @@ pub fn study(args: &StabilityArgs, on_eval: &(dyn Fn() + Sync)) -> Result<StudyR
             run,
         })
         .collect();
-    let dt_study = if args.dt_study {
+    let dt_study = if args.runs_dt_study() {
         Some(dt_study(&b, &model, &st, &engine, args.reference_speed, &tick).map_err(hint)?)
     } else {
         None
@@ -409,7 +429,7 @@ pub fn dt_study(
         DtQuantity {
             quantity: name.into(),
             unit: unit.into(),
-            extrapolated: richardson::extrapolate(&h, &v, 1.0),
+            extrapolated: richardson::extrapolate_first_order(&h, &v),
             values,
             theory,
         }
@@ -510,8 +530,8 @@ pub fn run_command(args: StabilityArgs) -> Result<()> {
         crate::record::check_output_path(p)?;
     }
     let speeds = parse_speeds(&args.speeds).map_or(0, |s| s.len());
-    let estimate = speeds + 2 * 8 + if args.dt_study { 40 } else { 0 };
-    let after_grid = if args.dt_study {
+    let estimate = speeds + 2 * 8 + if args.runs_dt_study() { 40 } else { 0 };
+    let after_grid = if args.runs_dt_study() {
         "for the critical speeds and the dt study"
     } else {
         "for the critical speeds"

@@ -42,8 +42,11 @@ use rayon::prelude::*;
 pub struct StudySettings {
     /// Engine time step, s.
     pub dt: f64,
-    /// rapier solver substeps per step.
+    /// rapier solver substeps per rapier step.
     pub substeps: usize,
+    /// rapier steps per engine step of `dt` ([`EngineSettings::rapier_steps`]); the
+    /// contact's step-tied stiffness follows the rapier step `dt / rapier_steps`.
+    pub rapier_steps: usize,
     /// Iterations of rapier's stabilization pass per substep
     /// ([`EngineSettings::stabilization_iterations`]).
     pub stabilization_iterations: usize,
@@ -74,8 +77,9 @@ pub struct StudySettings {
 impl Default for StudySettings {
     fn default() -> Self {
         StudySettings {
-            dt: 2.0e-4,
+            dt: 2.5e-4,
             substeps: 4,
+            rapier_steps: 1,
             stabilization_iterations: EngineSettings::default().stabilization_iterations,
             contact: ContactSoftness::STEP_TIED,
             kick: 0.001,
@@ -103,6 +107,13 @@ impl StudySettings {
         let pos = |x: f64| x.is_finite() && x > 0.0;
         if !pos(self.dt) || self.dt > 0.05 {
             return bad("dt (s, --dt)", self.dt, "0 < dt <= 0.05");
+        }
+        if self.rapier_steps == 0 || self.rapier_steps > 1000 {
+            return bad(
+                "rapier steps (--rapier-steps)",
+                self.rapier_steps as f64,
+                "1 to 1000",
+            );
         }
         if self.substeps == 0 {
             return bad("substeps (--substeps)", 0.0, "at least 1");
@@ -274,8 +285,7 @@ pub fn identify_at(
         stabilization_iterations: st.stabilization_iterations,
         contact: st.contact,
         drive: Drive::Free,
-        // One rapier step per engine step: the study's dt is rapier's step.
-        rapier_steps: 1,
+        rapier_steps: st.rapier_steps,
         ..Default::default()
     };
     let init = InitialState {

@@ -2,7 +2,7 @@
 //!
 //! JSON shape (exact keys; speeds m/s, eigenvalues 1/s, dt s):
 //! `{"bicycle": str, "dt": f64, "theory": {"weave_speed": f64|null, "capsize_speed":
-//! f64|null}, "engine": {"weave_speed": f64|null, "capsize_speed": f64|null}, "speeds":
+//! f64|null}, "engine": {"weave_speed": f64|null, "capsize_speed": f64|null, "weave_speed_extrapolated": f64|null, "capsize_speed_extrapolated": f64|null (from the dt study)}, "speeds":
 //! [{"speed": f64, "engine_eigenvalues": [{"re", "im"}], "theory_eigenvalues": [{"re",
 //! "im"}]}], "dt_study": [{"quantity": str, "unit": str, "values": [{"dt": f64, "value":
 //! f64|null}], "extrapolated": f64|null, "order": f64|null, "theory": f64|null}]|null}`.
@@ -32,7 +32,8 @@ pub struct DtQuantity {
     pub unit: String,
     /// Value at each dt (s), `None` when it could not be measured.
     pub values: Vec<(f64, Option<f64>)>,
-    /// Richardson extrapolation to dt -> 0 with the observed order.
+    /// First-order Richardson extrapolation to dt -> 0 from the two finest steps, with the
+    /// observed order of all three as a check ([`super::richardson::extrapolate_first_order`]).
     pub extrapolated: Option<Extrapolation>,
     /// The linear model's value.
     pub theory: Option<f64>,
@@ -190,6 +191,8 @@ impl StudyReport {
             "engine": {
                 "weave_speed": self.engine.weave.as_ref().map(|c| c.speed),
                 "capsize_speed": self.engine.capsize.as_ref().map(|c| c.speed),
+                "weave_speed_extrapolated": self.extrapolated_speed("weave").map(|(x, _)| x.value),
+                "capsize_speed_extrapolated": self.extrapolated_speed("capsize").map(|(x, _)| x.value),
             },
             "speeds": speeds,
             "dt_study": dt_study,
@@ -197,6 +200,22 @@ impl StudyReport {
     }
 
     /// The terminal table: method, critical speeds (engine beside theory, relative errors),
+    /// The dt study's extrapolation of the critical speed named `name` (`weave   v_w` or
+    /// `capsize v_c`), with its quantity.
+    fn extrapolated_speed(&self, name: &str) -> Option<(Extrapolation, &DtQuantity)> {
+        let which = if name.starts_with("weave") {
+            "weave speed"
+        } else {
+            "capsize speed"
+        };
+        let q = self
+            .dt_study
+            .as_ref()?
+            .iter()
+            .find(|q| q.quantity == which)?;
+        Some((q.extrapolated?, q))
+    }
+
     /// one block per speed with each mode's engine and theory eigenvalue and their
     /// difference, then the dt study.
     pub fn to_table(&self) -> String {
@@ -204,10 +223,11 @@ impl StudyReport {
         let st = &self.settings;
         let _ = writeln!(
             s,
-            "Engine self-stability: '{}', rapier3d multibody at dt = {} ms x {} substeps, {}, \
+            "Engine self-stability: '{}', rapier3d multibody at dt = {} ms = {} rapier step(s) x {} substeps, {} (dt = the rapier step), \
              free steer, no drive, against the linearised Whipple model (Meijaard et al. 2007)",
             self.bicycle,
             super::fmt_g(1e3 * st.dt),
+            st.rapier_steps,
             st.substeps,
             contact_label(&st.contact)
         );
@@ -243,6 +263,32 @@ impl StudyReport {
                 opt(t, 6),
                 pct(relative_error(ev, t))
             );
+            if let Some((x, q)) = self.extrapolated_speed(name) {
+                let mut steps: Vec<f64> = q
+                    .values
+                    .iter()
+                    .filter(|(_, v)| v.is_some())
+                    .map(|(dt, _)| *dt)
+                    .collect();
+                steps.sort_by(f64::total_cmp);
+                let finest: Vec<String> = steps
+                    .iter()
+                    .take(2)
+                    .rev()
+                    .map(|dt| super::fmt_g(1e3 * dt))
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "    dt -> 0 (result)   {:>12}  {:>12}  {:>11}   first-order Richardson extrapolation from {} ms; {}",
+                    opt(Some(x.value), 6),
+                    opt(t, 6),
+                    pct(relative_error(Some(x.value), t)),
+                    finest.join(" and "),
+                    x.order.map_or("no order observed over the three steps".to_string(), |p| {
+                        format!("observed order over the three steps {p:.2}")
+                    })
+                );
+            }
         }
         let _ = writeln!(
             s,
@@ -290,7 +336,7 @@ impl StudyReport {
         if let Some(qs) = &self.dt_study {
             let _ = writeln!(
                 s,
-                "dt study (eigenvalues at v0 = {} m/s; Richardson extrapolation of the three finest steps, observed order):",
+                "dt study (eigenvalues at v0 = {} m/s; first-order Richardson extrapolation of the two finest steps, and the order observed over all three):",
                 super::fmt_g(self.reference_speed)
             );
             for q in qs {
@@ -302,16 +348,11 @@ impl StudyReport {
                 let ex = q.extrapolated.map(|e| e.value);
                 let _ = writeln!(
                     s,
-                    "  {:<24} {}  -> dt=0: {} (order {}{}), theory {}, rel. error {}",
+                    "  {:<24} {}  -> dt=0: {} (first order; observed order {}), theory {}, rel. error {}",
                     format!("{} [{}]", q.quantity, q.unit),
                     vals.join("  "),
                     opt(ex, 6),
                     opt(q.extrapolated.and_then(|e| e.order), 2),
-                    if q.extrapolated.is_some_and(|e| e.order.is_none()) {
-                        ", order not observed: 1 assumed"
-                    } else {
-                        ""
-                    },
                     opt(q.theory, 6),
                     pct(relative_error(ex, q.theory))
                 );

@@ -90,6 +90,33 @@ pub fn extrapolate(h: &[f64], f: &[f64], assumed_order: f64) -> Option<Extrapola
     })
 }
 
+/// First-order Richardson extrapolation from the two finest steps, `f0 = f3 + (f3 - f2) /
+/// (h2 / h3 - 1)`, with the observed order of the three finest (when there are three) kept
+/// as a check on the assumption. For a quantity known to converge at first order (rapier's
+/// integrator is first order in its step) this is more robust than extrapolating with the
+/// observed order: that order comes from the coarsest step too, where the error is furthest
+/// from its asymptotic form, and a small error in it moves the extrapolated value a lot.
+/// `None` for fewer than two finite values at distinct positive steps.
+pub fn extrapolate_first_order(h: &[f64], f: &[f64]) -> Option<Extrapolation> {
+    let with_observed = extrapolate(h, f, 1.0)?;
+    let mut pts: Vec<(f64, f64)> = h
+        .iter()
+        .zip(f)
+        .filter(|(h, f)| h.is_finite() && **h > 0.0 && f.is_finite())
+        .map(|(h, f)| (*h, *f))
+        .collect();
+    pts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    pts.dedup_by(|a, b| a.0 == b.0);
+    let (h2, f2) = pts[pts.len() - 2];
+    let (h3, f3) = pts[pts.len() - 1];
+    let value = f3 + (f3 - f2) / (h2 / h3 - 1.0);
+    value.is_finite().then_some(Extrapolation {
+        value,
+        order: with_observed.order,
+        order_used: 1.0,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -121,5 +148,25 @@ mod tests {
         assert!(extrapolate(&[1e-3], &[1.0], 1.0).is_none());
         assert!(extrapolate(&[1e-3, 1e-3], &[1.0, 2.0], 1.0).is_none());
         assert_eq!(observed_order([1.0, 1.0, 0.5], [1.0, 2.0, 3.0]), None);
+    }
+
+    #[test]
+    fn first_order_uses_the_two_finest_and_reports_the_observed_order() {
+        // f = 2 + 3 h + 40 h^2: the first-order extrapolation from the two finest leaves the
+        // second-order term of the finest step, -40 h2 h3 (h2 h3 = 2 * 0.25^2 ms^2 here).
+        let h = [1e-3, 0.5e-3, 0.25e-3];
+        let f = h.map(|h: f64| 2.0 + 3.0 * h + 40.0 * h * h);
+        let x = extrapolate_first_order(&h, &f).unwrap();
+        assert!(
+            (x.value - (2.0 - 40.0 * 0.5e-3 * 0.25e-3)).abs() < 1e-12,
+            "{x:?}"
+        );
+        assert_eq!(x.order_used, 1.0);
+        let p = x.order.unwrap();
+        assert!(p > 1.0 && p < 1.1, "{p}");
+        // Pure first order: exact.
+        let f = h.map(|h: f64| 6.0243 - 2.0 * h);
+        assert!((extrapolate_first_order(&h, &f).unwrap().value - 6.0243).abs() < 1e-12);
+        assert!(extrapolate_first_order(&[1e-3], &[1.0]).is_none());
     }
 }
