@@ -1,5 +1,6 @@
-//! The main job's cost split: `bikecheck run` of the default scene (engine 10 s at 1 ms with 4
-//! substeps, four analytic models, comparison) against recording its trace to an `.rrd` file.
+//! The main job's cost split: `bikecheck run` of the default scene (the default engine, 10 s
+//! of 1 ms steps of 16 rapier steps each; five analytic models; comparison) against recording
+//! its trace to an `.rrd` file.
 //! The ratio of the two is the recording overhead the README quotes.
 
 use bikecheck::record::{self, RecordSettings};

@@ -1,7 +1,7 @@
 //! Cost of the nonlinear Whipple model beside the engine, measured side by side in one run:
 //! one right-hand-side evaluation (the equations of motion at a general state), a 10 s free
 //! run of the benchmark bicycle sampled every 1 ms at the default tolerance (1e-10), and the
-//! engine's 10 s run at 1 ms (4 substeps) from the same start. The run prints its
+//! default engine's 10 s run at 1 ms from the same start. The run prints its
 //! evaluations per run, so the cost per evaluation can be read off too.
 
 use bikecheck::analytic::whipple_nonlinear::simulate::{self, Initial};
@@ -62,15 +62,18 @@ fn bench(c: &mut Criterion) {
         ..Default::default()
     };
     g.sample_size(10);
-    g.bench_function("engine: 10 s at 1 ms (4 substeps)", |bench| {
-        bench.iter(|| {
-            let mut e = Engine::new(&b, &settings, &engine_init).expect("engine");
-            for _ in 0..10_000 {
-                e.step().expect("step");
-                std::hint::black_box(e.state());
-            }
-        })
-    });
+    g.bench_function(
+        "engine: 10 s at 1 ms (the default: 16 rapier steps each)",
+        |bench| {
+            bench.iter(|| {
+                let mut e = Engine::new(&b, &settings, &engine_init).expect("engine");
+                for _ in 0..10_000 {
+                    e.step().expect("step");
+                    std::hint::black_box(e.state());
+                }
+            })
+        },
+    );
     g.finish();
 }
 
