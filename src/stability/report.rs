@@ -202,12 +202,17 @@ impl StudyReport {
     /// The terminal table: method, critical speeds (engine beside theory, relative errors),
     /// The dt study's extrapolation of the critical speed named `name` (`weave   v_w` or
     /// `capsize v_c`), with its quantity.
+    /// `None` also when the root at the main step did not converge (no critical speed to
+    /// extrapolate: e.g. a jump between identified modes, not a crossing).
     fn extrapolated_speed(&self, name: &str) -> Option<(Extrapolation, &DtQuantity)> {
-        let which = if name.starts_with("weave") {
-            "weave speed"
+        let (which, main) = if name.starts_with("weave") {
+            ("weave speed", &self.engine.weave)
         } else {
-            "capsize speed"
+            ("capsize speed", &self.engine.capsize)
         };
+        if !main.as_ref().is_some_and(|c| c.converged) {
+            return None;
+        }
         let q = self
             .dt_study
             .as_ref()?
