@@ -38,8 +38,8 @@ use nalgebra::{Point3, Vector3};
 /// Scene and solver settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineSettings {
-    /// Time step of one [`Engine::step`], s (default 1e-3: 240 Hz is too coarse for
-    /// quantitative work; the error shrinks about in proportion to dt).
+    /// Time step of one [`Engine::step`], s (default 1e-3): the interval at which the inputs
+    /// are set and the state is read. rapier itself steps at `dt / rapier_steps`.
     pub dt: f64,
     /// rapier solver substeps per rapier step (default 1; rapier's `num_solver_iterations`).
     pub substeps: usize,
@@ -66,8 +66,9 @@ pub struct EngineSettings {
     /// tyre with side slip.
     pub stabilization_iterations: usize,
     /// Start the tyres at the soft contact's equilibrium depth with the solver warm
-    /// (default true; see the engine's build notes): without it the first steps sink the
-    /// tyres in and lose energy.
+    /// (default true; see the engine's build notes): without it rapier's soft contact sinks
+    /// the tyres in over the first steps and loses energy (the stiff step-tied contact of the
+    /// default reaches its equilibrium within the first rapier steps either way).
     pub settle_contacts: bool,
     /// Coulomb friction coefficient between tyre and ground (default 1.0).
     pub friction: f64,
