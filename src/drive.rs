@@ -21,6 +21,13 @@ use crate::signal::TimeSignal;
 /// reached by numbers that have blown up is a divergence instead.
 pub const FALL_ROLL: f64 = 1.0;
 
+/// A steer angle beyond which the run stops as a fall too, rad (90 deg): the front wheel is
+/// turned across the frame. A real steer stops at the frame well before; the exact model's
+/// coordinates become singular there; and an engine bicycle whose rider spins the handlebar
+/// round (a PD rider at 2 m/s and 13 deg of lean commands steer angles of several radians)
+/// bounces off its tyres until its numbers blow up.
+pub const FALL_STEER: f64 = std::f64::consts::FRAC_PI_2;
+
 /// With [`BLOWUP_SPEED_MARGIN`]: a speed above `BLOWUP_SPEED_FACTOR * |initial speed| +
 /// BLOWUP_SPEED_MARGIN` (forward speed, or either tyre's slip speed) is no motion a scene can
 /// produce, so the engine's numbers have blown up ([`blowup_speed`]).
@@ -97,8 +104,10 @@ pub struct EngineRun {
     pub poses: Vec<BicyclePose>,
     /// Times of `poses`, s.
     pub pose_times: Vec<f64>,
-    /// Time the bicycle fell (|roll| > [`FALL_ROLL`]), s.
+    /// Time the bicycle fell (|roll| > [`FALL_ROLL`] or |steer| > [`FALL_STEER`]), s.
     pub fell_at: Option<f64>,
+    /// Whether the fall was the steer's (|steer| > [`FALL_STEER`]) rather than the roll's.
+    pub fell_by_steer: bool,
     /// Why the engine stopped early, if it failed.
     pub error: Option<String>,
 }
@@ -125,6 +134,11 @@ impl EngineRun {
     pub fn status_message(&self) -> Option<String> {
         match (&self.error, self.fell_at) {
             (Some(e), _) => Some(e.clone()),
+            (None, Some(t)) if self.fell_by_steer => Some(format!(
+                "the bicycle fell: |steer| passed 90 deg (the front wheel turned across the \
+                 frame) at t = {} s",
+                crate::report::fmt_g(t)
+            )),
             (None, Some(t)) => Some(format!(
                 "the bicycle fell: |roll| passed {FALL_ROLL} rad at t = {} s",
                 crate::report::fmt_g(t)
@@ -321,8 +335,9 @@ pub fn engine(
             out.poses.push(eng.pose());
             out.pose_times.push(t);
         }
-        if st.roll.abs() > FALL_ROLL {
+        if st.roll.abs() > FALL_ROLL || st.steer.abs() > FALL_STEER {
             out.fell_at = Some(t);
+            out.fell_by_steer = st.roll.abs() <= FALL_ROLL;
             break;
         }
         if k + 1 == n {

@@ -452,7 +452,11 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             events.push(crate::trace::Event {
                 time: t,
                 level: "warn",
-                text: format!("engine bicycle fell (|roll| > {FALL_ROLL} rad) at t = {t:.3} s"),
+                text: if run.fell_by_steer {
+                    format!("engine bicycle fell (|steer| > 90 deg, the front wheel across the frame) at t = {t:.3} s")
+                } else {
+                    format!("engine bicycle fell (|roll| > {FALL_ROLL} rad) at t = {t:.3} s")
+                },
             });
         }
         if let Some(e) = &run.error {
@@ -465,7 +469,19 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         }
         Some(run)
     };
-    let n_models = engine.as_ref().map_or(n, |e| e.states.len());
+    let drive = if opts.analytic_only {
+        DriveMode::ClosedLoop
+    } else {
+        sc.models.drive
+    };
+    // Replayed models read the engine's steer, so they end where the engine did; closed-loop
+    // models need nothing of the engine and run the whole duration (against the exact model
+    // their errors would otherwise depend on when the engine bicycle fell; against the engine
+    // the comparison still ends with the engine's run).
+    let n_models = match drive {
+        DriveMode::Replay => engine.as_ref().map_or(n, |e| e.states.len()),
+        DriveMode::ClosedLoop => n,
+    };
     let engine_steer = engine.as_ref().map(|e| {
         SampledSteer::new(
             dt,
@@ -473,11 +489,6 @@ pub fn run(scene: &LoadedScene, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             e.states.iter().map(|s| s.steer_rate).collect(),
         )
     });
-    let drive = if opts.analytic_only {
-        DriveMode::ClosedLoop
-    } else {
-        sc.models.drive
-    };
     if sc.models.replay_horizon.is_some() && drive != DriveMode::Replay {
         events.push(crate::trace::Event {
             time: 0.0,

@@ -453,3 +453,34 @@ fn the_eigen_json_is_streamed_and_unchanged() {
     eprintln!("eigen, 1e6 speeds: peak RSS {:.1} MB", peak / 1e6);
     assert!(peak < 100e6, "{peak} bytes");
 }
+
+#[test]
+fn a_steer_spun_past_90_degrees_is_a_fall_not_a_blow_up() {
+    // Huang's bicycle at 2 m/s released at 13.5 deg with the balancing rider: the rider's
+    // first correction turns the handlebar round (several radians of steer), the bicycle
+    // leaves the ground and bounces off its tyres. That ended as "diverged" (a tyre slipping
+    // at 32 m/s after 0.78 s; one of the 22 such cases of the small-angle map) and now ends as
+    // a fall when the steer passes 90 deg, where the front wheel is across the frame.
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/huang_balance.toml"),
+    )
+    .unwrap();
+    let text = base
+        .replace("duration = 10.0", "duration = 2.0")
+        .replace("speed = 4.0", "speed = 2.0")
+        .replace("roll = 0.03490658503988659", "roll = 0.23561944901923448");
+    assert_ne!(text, base);
+    std::fs::write(dir.path().join("spin.toml"), text).unwrap();
+    let o = run_in(
+        dir.path(),
+        &["run", "spin.toml", "--no-rrd", "--json", "spin.json"],
+    );
+    assert!(o.status.success(), "{}", said(&o));
+    let e = json(&dir.path().join("spin.json"))["engine"].clone();
+    assert_eq!(e["status"], "fell", "{e}");
+    let at = e["fell_at"].as_f64().unwrap();
+    assert!(at < 0.2, "{e}");
+    let msg = e["message"].as_str().unwrap();
+    assert!(msg.contains("steer") && msg.contains("90 deg"), "{msg}");
+}

@@ -139,15 +139,23 @@ fn small_sweep_writes_every_output_and_the_map_follows_the_physics() {
     );
     // A linear model's error relative to the signal grows with the amplitude of the motion
     // (the neglected terms are of higher order in the lean): at every speed the Whipple error
-    // grows with the initial lean.
+    // grows with the initial lean, among the cases the engine rides through (a case whose
+    // engine bicycle falls is compared only up to the fall: at 30 deg and 3 m/s the rider
+    // spins the handlebar past 90 deg within 0.1 s).
+    let fell = col("engine_fell");
+    assert_eq!(
+        rows.iter().filter(|r| r[fell] == "true").count(),
+        1,
+        "only 30 deg at 3 m/s falls"
+    );
     for s in ["3", "4.5", "6"] {
         let mut line: Vec<(f64, f64)> = rows
             .iter()
-            .filter(|r| r[speed] == s)
+            .filter(|r| r[speed] == s && r[fell] == "false")
             .map(|r| (r[lean].parse().unwrap(), r[whipple].parse().unwrap()))
             .collect();
         line.sort_by(|a, b| a.0.total_cmp(&b.0));
-        assert_eq!(line.len(), 3);
+        assert_eq!(line.len(), if s == "3" { 2 } else { 3 });
         assert!(
             line.windows(2).all(|w| w[1].1 > w[0].1),
             "whipple error not increasing with lean at {s} m/s: {line:?}"

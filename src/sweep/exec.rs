@@ -80,7 +80,7 @@ impl ExecSummary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineOutcome {
-    /// Time the engine bicycle fell (|roll| > [`run::FALL_ROLL`]), s.
+    /// Time the engine bicycle fell (|roll| > [`run::FALL_ROLL`] or |steer| > 90 deg), s.
     pub fell_at: Option<f64>,
     /// Largest lateral slip speed at either contact, m/s.
     pub max_slip: Option<f64>,
