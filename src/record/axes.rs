@@ -98,7 +98,7 @@ pub fn log_axes(
         &labels(
             x.ticks
                 .iter()
-                .map(|(u, _)| [width * u, height + 2.0 * tick])
+                .map(|(u, _)| [width * u, height + 7.0 * tick])
                 .collect(),
             x.ticks.iter().map(|(_, l)| l.clone()).collect(),
         ),
@@ -108,7 +108,7 @@ pub fn log_axes(
         &labels(
             y.ticks
                 .iter()
-                .map(|(u, _)| [-3.0 * tick, height * (1.0 - u)])
+                .map(|(u, _)| [-4.0 * tick, height * (1.0 - u)])
                 .collect(),
             y.ticks.iter().map(|(_, l)| l.clone()).collect(),
         ),
@@ -116,7 +116,10 @@ pub fn log_axes(
     rec.log_static(
         format!("{entity}/titles"),
         &labels(
-            vec![[0.5 * width, height + 5.0 * tick], [0.0, -3.0 * tick]],
+            // Labels are sized in screen pixels: in a small view (a case plane of about 150
+            // px) a gap in scene units shrinks, so the x labels sit well below the lowest y
+            // label, the x title below them and the y title above the top y label.
+            vec![[0.5 * width, height + 12.0 * tick], [0.0, -8.0 * tick]],
             vec![format!("{} →", x.title), format!("↑ {}", y.title)],
         ),
     )?;

@@ -48,22 +48,60 @@ fn nearest(values: &[f64], v: f64) -> usize {
         .unwrap_or(0)
 }
 
-/// Ticks of a sweep axis at its own values (every k-th, at most about 6, the last always).
+/// Ticks of a sweep axis at its own values: the first, the middle and the last, evenly
+/// spread ([`tick_indices`]), labelled short ([`tick_label`]). A case plane shares the
+/// viewer's width with the other models' maps (a few hundred pixels each at 1280 px), where
+/// six full-precision labels such as "7.684210526315789 deg" ran into each other.
 fn axis_ticks(a: &super::Axis, scale: impl Fn(f64) -> f32) -> Vec<(f32, String)> {
-    let n = a.values.len();
-    let stride = n.div_ceil(6).max(1);
-    (0..n)
-        .filter(|i| i % stride == 0 || *i == n - 1)
+    tick_indices(a.values.len())
+        .into_iter()
         .map(|i| {
             let v = a.values[i];
             let label = if a.unit.is_empty() {
-                fmt_num(v)
+                tick_label(v)
             } else {
-                format!("{} {}", fmt_num(v), a.unit)
+                format!("{} {}", tick_label(v), a.unit)
             };
             (scale(v), label)
         })
         .collect()
+}
+
+/// Indices of the ticks of an axis of `n` values (see [`axis_ticks`]): at most three, evenly
+/// spread from the first to the last.
+fn tick_indices(n: usize) -> Vec<usize> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let last = n - 1;
+    let intervals = last.min(2);
+    let mut ticks: Vec<usize> = (0..=intervals)
+        .map(|k| {
+            if intervals == 0 {
+                0
+            } else {
+                ((k * last) as f64 / intervals as f64).round() as usize
+            }
+        })
+        .collect();
+    ticks.dedup();
+    ticks
+}
+
+/// A tick's number, short: 3 significant digits without trailing zeros (an axis of 20
+/// values from 0.5 to 20 has values such as 7.684210526315789, too wide for a tick).
+fn tick_label(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !(1e-3..1e5).contains(&a) {
+        return fmt_num(v);
+    }
+    let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// The boundary as a markdown table (one row per axis-2 value, one column per model), which
@@ -263,4 +301,43 @@ pub fn record_sweep(w: &Written, _out_dir: &Path, path: &Path) -> Result<u64, Re
         )?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::{tick_indices, tick_label};
+
+    #[test]
+    fn at_most_three_ticks_evenly_spread_with_the_first_and_the_last() {
+        assert_eq!(tick_indices(1), vec![0]);
+        assert_eq!(tick_indices(2), vec![0, 1]);
+        assert_eq!(tick_indices(3), vec![0, 1, 2]);
+        assert_eq!(tick_indices(7), vec![0, 3, 6]);
+        assert_eq!(tick_indices(20), vec![0, 10, 19]);
+        assert_eq!(tick_indices(80), vec![0, 40, 79]);
+        for n in 1..200 {
+            let t = tick_indices(n);
+            assert!(
+                t.len() <= 3 && t[0] == 0 && *t.last().unwrap() == n - 1,
+                "{n}: {t:?}"
+            );
+            // Evenly spread: the gaps differ by at most one value.
+            let gaps: Vec<usize> = t.windows(2).map(|w| w[1] - w[0]).collect();
+            if let (Some(lo), Some(hi)) = (gaps.iter().min(), gaps.iter().max()) {
+                assert!(hi - lo <= 1, "{n}: {t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(7.684210526315789), "7.68");
+        assert_eq!(tick_label(14.868421052631579), "14.9");
+        assert_eq!(tick_label(20.0), "20");
+        assert_eq!(tick_label(0.5), "0.5");
+        assert_eq!(tick_label(0.01), "0.01");
+        assert_eq!(tick_label(1234.0), "1234");
+        assert_eq!(tick_label(-2.25), "-2.25");
+        assert_eq!(tick_label(0.0), "0");
+    }
 }
