@@ -32,11 +32,6 @@ struct Measured {
     lateral_slip: f64,
 }
 
-fn roll_error_and_least_load(speed: f64, settings: &EngineSettings) -> (f64, f64) {
-    let m = measure(speed, settings);
-    (m.roll_error, m.least_load)
-}
-
 fn measure(speed: f64, settings: &EngineSettings) -> Measured {
     let dt = settings.dt;
     let model = NonlinearWhipple::from_bicycle(&presets::benchmark()).unwrap();
@@ -106,7 +101,11 @@ fn the_default_engine_is_within_one_percent_from_3_to_7_m_s_with_both_wheels_on_
     let mut least_of_all = f64::INFINITY;
     for k in 0..7 {
         let speed = q[2 * k + 1].value;
-        let (err, least) = roll_error_and_least_load(speed, &default);
+        let Measured {
+            roll_error: err,
+            least_load: least,
+            ..
+        } = measure(speed, &default);
         eprintln!("default, {speed} m/s: {err:.3} %, least normal force {least:.2} N");
         q[2 * k].check(
             &format!("the default engine's roll error at {speed} m/s (%)"),

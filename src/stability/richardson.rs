@@ -52,11 +52,8 @@ pub fn observed_order(h: [f64; 3], f: [f64; 3]) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
-/// Extrapolate the values `f` at steps `h` (any order, at least two) to h = 0. With three
-/// or more, the three finest give the observed order ([`observed_order`]); if it cannot be
-/// determined (or fewer than three steps are given), `assumed_order` is used with the two
-/// finest steps. `None` for fewer than two finite values at distinct positive steps.
-pub fn extrapolate(h: &[f64], f: &[f64], assumed_order: f64) -> Option<Extrapolation> {
+/// The finite values at distinct positive steps, coarsest first.
+fn points(h: &[f64], f: &[f64]) -> Vec<(f64, f64)> {
     let mut pts: Vec<(f64, f64)> = h
         .iter()
         .zip(f)
@@ -65,24 +62,42 @@ pub fn extrapolate(h: &[f64], f: &[f64], assumed_order: f64) -> Option<Extrapola
         .collect();
     pts.sort_by(|a, b| b.0.total_cmp(&a.0));
     pts.dedup_by(|a, b| a.0 == b.0);
+    pts
+}
+
+/// The observed order of the three finest of `pts` (coarsest first), if there are three.
+fn finest_order(pts: &[(f64, f64)]) -> Option<f64> {
+    let fine = &pts[pts.len().saturating_sub(3)..];
+    (fine.len() == 3)
+        .then(|| {
+            observed_order(
+                [fine[0].0, fine[1].0, fine[2].0],
+                [fine[0].1, fine[1].1, fine[2].1],
+            )
+        })
+        .flatten()
+}
+
+/// `f0` of `f = f0 + C h^p` through the two finest of `pts` (at least two, coarsest first).
+fn limit_of_two_finest(pts: &[(f64, f64)], p: f64) -> f64 {
+    let (h2, f2) = pts[pts.len() - 2];
+    let (h3, f3) = pts[pts.len() - 1];
+    let r = (h2 / h3).powf(p);
+    f3 + (f3 - f2) / (r - 1.0)
+}
+
+/// Extrapolate the values `f` at steps `h` (any order, at least two) to h = 0. With three
+/// or more, the three finest give the observed order ([`observed_order`]); if it cannot be
+/// determined (or fewer than three steps are given), `assumed_order` is used with the two
+/// finest steps. `None` for fewer than two finite values at distinct positive steps.
+pub fn extrapolate(h: &[f64], f: &[f64], assumed_order: f64) -> Option<Extrapolation> {
+    let pts = points(h, f);
     if pts.len() < 2 {
         return None;
     }
-    let fine = &pts[pts.len().saturating_sub(3)..];
-    let order = if fine.len() == 3 {
-        observed_order(
-            [fine[0].0, fine[1].0, fine[2].0],
-            [fine[0].1, fine[1].1, fine[2].1],
-        )
-    } else {
-        None
-    };
+    let order = finest_order(&pts);
     let p = order.unwrap_or(assumed_order);
-    let (h2, f2) = fine[fine.len() - 2];
-    let (h3, f3) = fine[fine.len() - 1];
-    // f = f0 + C h^p at h2 and h3.
-    let r = (h2 / h3).powf(p);
-    let value = f3 + (f3 - f2) / (r - 1.0);
+    let value = limit_of_two_finest(&pts, p);
     value.is_finite().then_some(Extrapolation {
         value,
         order,
@@ -98,21 +113,14 @@ pub fn extrapolate(h: &[f64], f: &[f64], assumed_order: f64) -> Option<Extrapola
 /// from its asymptotic form, and a small error in it moves the extrapolated value a lot.
 /// `None` for fewer than two finite values at distinct positive steps.
 pub fn extrapolate_first_order(h: &[f64], f: &[f64]) -> Option<Extrapolation> {
-    let with_observed = extrapolate(h, f, 1.0)?;
-    let mut pts: Vec<(f64, f64)> = h
-        .iter()
-        .zip(f)
-        .filter(|(h, f)| h.is_finite() && **h > 0.0 && f.is_finite())
-        .map(|(h, f)| (*h, *f))
-        .collect();
-    pts.sort_by(|a, b| b.0.total_cmp(&a.0));
-    pts.dedup_by(|a, b| a.0 == b.0);
-    let (h2, f2) = pts[pts.len() - 2];
-    let (h3, f3) = pts[pts.len() - 1];
-    let value = f3 + (f3 - f2) / (h2 / h3 - 1.0);
+    let pts = points(h, f);
+    if pts.len() < 2 {
+        return None;
+    }
+    let value = limit_of_two_finest(&pts, 1.0);
     value.is_finite().then_some(Extrapolation {
         value,
-        order: with_observed.order,
+        order: finest_order(&pts),
         order_used: 1.0,
     })
 }
